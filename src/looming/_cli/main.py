@@ -1,0 +1,68 @@
+"""The ``looming`` command line. Thin: it parses, calls the library and prints.
+
+Each subcommand lives in its own module ``looming._cli.cmd_<name>`` with ``ORDER`` (an int for the
+listing order), ``HELP`` (one line) and ``register(parser)`` / ``run(args)``; they are found
+automatically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import pkgutil
+import sys
+from collections.abc import Sequence
+
+from looming import __version__
+from looming.errors import LoomingError
+
+
+def _commands() -> list[tuple[str, object]]:
+    import looming._cli as pkg
+
+    found = []
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name.startswith("cmd_"):
+            module = importlib.import_module(f"looming._cli.{info.name}")
+            found.append((info.name[4:].replace("_", "-"), module))
+    found.sort(key=lambda item: (getattr(item[1], "ORDER", 100), item[0]))
+    return found
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="looming",
+        description="Obstacle avoidance for drones with one forward camera (Sagar's method and beyond).",
+    )
+    parser.add_argument("--version", action="version", version=f"looming {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more log output (-v info, -vv debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module in _commands():
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)  # type: ignore[attr-defined]
+        module.register(p)  # type: ignore[attr-defined]
+        p.set_defaults(_run=module.run)  # type: ignore[attr-defined]
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except LoomingError as exc:
+        print(f"looming: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("looming: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

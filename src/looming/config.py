@@ -1,0 +1,466 @@
+"""The one configuration schema of looming.
+
+Every parameter is a dataclass field with a type, a unit, a range and a one-line description in its
+metadata. This module is the single source of defaults for the library, for TOML files
+(``--config``) and for command-line overrides (``--set stage.key=value``); ``looming config show``
+prints it. Unknown keys fail with the closest valid name.
+
+Where the thesis fixes a value the description says so ("thesis 4.1"); where it does not, the
+description says what was chosen and why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import enum
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from looming.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+
+def param(
+    default: Any,
+    doc: str,
+    *,
+    unit: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A schema field: its default, a one-line description, its unit and its valid range."""
+    meta = {"doc": doc, "unit": unit, "lo": lo, "hi": hi, "choices": choices}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass
+class ForegroundConfig:
+    """Background/foreground classification and contour filtering (thesis 4.1, Algorithm 1)."""
+
+    enabled: bool = param(True, "classify foreground; off = features from the whole frame")
+    method: str = param(
+        "mog", "background model: mog (KaewTraKulPong-Bowden, thesis) or mog2 (Zivkovic)",
+        choices=("mog", "mog2"),
+    )
+    learning_rate: float = param(0.1, "background learning rate alpha (thesis 4.1, Fig. 4.4)",
+                                 lo=0.0, hi=1.0)
+    history: int = param(200, "frames of history of the background model (OpenCV default)",
+                         unit="frames", lo=1, hi=100000)
+    mixtures: int = param(5, "Gaussians per pixel (OpenCV default for MOG)", lo=1, hi=10)
+    roi: list[float] = param(
+        [0.0, 0.0, 1.0, 1.0],
+        "region of interest [x, y, w, h] as fractions of the frame (thesis Alg. 1)",
+        unit="fraction", lo=0.0, hi=1.0,
+    )
+    min_contour_area: float = param(
+        0.01, "contours smaller than this fraction of the ROI area are dropped (thesis 4.1: 1%)",
+        unit="fraction", lo=0.0, hi=1.0,
+    )
+    fill: bool = param(True, "fill the kept contours (thesis Alg. 1: fill gaps uniformly)")
+    downscale: float = param(
+        1.0, "run the background model on the frame shrunk by this factor (speed; 1 = off)",
+        lo=1.0, hi=8.0,
+    )
+
+
+@dataclass
+class FeaturesConfig:
+    """Shi-Tomasi corners inside the foreground (thesis 4.2)."""
+
+    max_corners: int = param(
+        600, "corner budget per frame; the thesis's frame rate collapses above 1200 (Fig. 5.8)",
+        unit="points", lo=1, hi=20000,
+    )
+    quality_level: float = param(0.1, "Shi-Tomasi quality level (thesis 4.2, Fig. 4.5)",
+                                 lo=1e-4, hi=1.0)
+    min_distance_px: float = param(5.0, "minimum distance between corners", unit="px",
+                                   lo=0.0, hi=200.0)
+    block_size: int = param(3, "window of the corner score (OpenCV default)", unit="px",
+                            lo=2, hi=31)
+
+
+@dataclass
+class ClusteringConfig:
+    """Neighbour-chain clustering (thesis 4.3, Algorithm 2)."""
+
+    enabled: bool = param(True, "cluster and drop isolated points (thesis Alg. 2)")
+    d_theta_px: float = param(
+        30.0, "neighbours closer than this chain into one cluster (d_theta)",
+        unit="px", lo=0.0, hi=1000.0,
+    )
+    n_theta: int = param(3, "keep chains with more than this many points (n_theta)",
+                         unit="points", lo=0, hi=1000)
+
+
+@dataclass
+class TrackingConfig:
+    """Pyramidal Lucas-Kanade tracking (thesis 4.2, Bouguet)."""
+
+    max_level: int = param(3, "pyramid levels above the base (thesis Table 4.1: 3)",
+                           lo=0, hi=8)
+    window_px: int = param(21, "LK window side (OpenCV default)", unit="px", lo=3, hi=101)
+    max_iterations: int = param(30, "LK iterations per level", lo=1, hi=200)
+    epsilon: float = param(0.01, "LK convergence threshold", unit="px", lo=1e-6, hi=1.0)
+    fb_max_px: float = param(
+        1.0, "forward-backward check: drop points that do not return within this distance",
+        unit="px", lo=0.0, hi=100.0,
+    )
+
+
+@dataclass
+class DepthConfig:
+    """Depth segmentation by flow magnitude (thesis 4.4)."""
+
+    enabled: bool = param(True, "class tracked points near (fast) or far (slow)")
+    near_ratio: float = param(
+        2.0, "near bin: flow at least this many times the frame's median flow",
+        lo=1.0, hi=100.0,
+    )
+    min_flow_px_s: float = param(
+        20.0, "near bin: flow of at least this many px per second (ignores jitter)",
+        unit="px/s", lo=0.0, hi=100000.0,
+    )
+    near_fraction: float = param(
+        0.5, "an obstacle is near when this fraction of its points is in the near bin",
+        unit="fraction", lo=0.0, hi=1.0,
+    )
+
+
+@dataclass
+class ProximityConfig:
+    """Multi-scale template matching for approaching obstacles (thesis 4.5, Algorithm 3)."""
+
+    enabled: bool = param(True, "estimate expansion by multi-scale template matching")
+    scale_min: float = param(1.1, "smallest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
+    scale_max: float = param(1.9, "largest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
+    n_scales: int = param(9, "number of scales from scale_min to scale_max (thesis: 9)",
+                          lo=1, hi=100)
+    include_unit_scale: bool = param(
+        True, "also try scale 1.0, so a static object is not always seen expanding by 1.1",
+    )
+    s_theta: float = param(1.1, "approaching when the best scale is at least this (s_theta)",
+                           lo=1.0, hi=4.0)
+    min_score: float = param(0.5, "ignore matches scoring below this (TM_CCOEFF_NORMED)",
+                             lo=-1.0, hi=1.0)
+    baseline_s: float = param(
+        0.3, "compare against the frame this long ago; consecutive frames differ too little "
+        "at 1 m/s (DESIGN.md)", unit="s", lo=0.0, hi=5.0,
+    )
+    template_margin: float = param(
+        0.25, "template = obstacle box grown by this fraction on each side", unit="fraction",
+        lo=0.0, hi=2.0,
+    )
+    min_template_px: int = param(24, "smallest template side", unit="px", lo=8, hi=1000)
+    max_template_px: int = param(160, "templates are shrunk to at most this side (speed)",
+                                 unit="px", lo=16, hi=4000)
+    search_px: int = param(8, "search margin for the match at the template's scale",
+                           unit="px", lo=0, hi=200)
+    max_obstacles: int = param(6, "at most this many obstacles are matched per frame",
+                               lo=1, hi=100)
+
+
+@dataclass
+class DecisionConfig:
+    """Threat per sector, the command and its velocity (thesis 5.3)."""
+
+    centre_width: float = param(
+        0.4, "width of the centre sector as a fraction of the frame", unit="fraction",
+        lo=0.05, hi=1.0,
+    )
+    group_px: float = param(
+        24.0, "points are drawn as squares of this side and merged into obstacles (Fig. 4.9)",
+        unit="px", lo=1.0, hi=500.0,
+    )
+    min_obstacle_points: int = param(4, "obstacles need at least this many points",
+                                     unit="points", lo=1, hi=1000)
+    ttc_threat_s: float = param(
+        2.0, "an approaching obstacle with this time to contact or less is a full threat",
+        unit="s", lo=0.1, hi=60.0,
+    )
+    flow_points_full: int = param(
+        20, "a near obstacle with this many points is a full threat (flow cue)",
+        unit="points", lo=1, hi=10000,
+    )
+    on_threshold: float = param(0.5, "start avoiding when the centre threat reaches this",
+                                lo=0.0, hi=1.0)
+    off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
+    hold_s: float = param(0.8, "keep avoiding at least this long after the threat goes",
+                          unit="s", lo=0.0, hi=30.0)
+    stop_threshold: float = param(0.9, "stop when every sector is at least this threatening",
+                                  lo=0.0, hi=1.0)
+    cruise_mps: float = param(1.0, "forward speed when the way is clear (thesis 5.3: ~1 m/s)",
+                              unit="m/s", lo=0.0, hi=20.0)
+    avoid_forward_mps: float = param(0.2, "forward speed while avoiding", unit="m/s",
+                                     lo=0.0, hi=20.0)
+    avoid_lateral_mps: float = param(1.0, "sideways speed while avoiding", unit="m/s",
+                                     lo=0.0, hi=20.0)
+    max_speed_mps: float = param(2.0, "limit on the horizontal speed sent", unit="m/s",
+                                 lo=0.0, hi=30.0)
+    max_vz_mps: float = param(1.0, "limit on the vertical speed sent", unit="m/s", lo=0.0, hi=10.0)
+    max_yaw_rate_radps: float = param(1.0, "limit on the yaw rate sent", unit="rad/s",
+                                      lo=0.0, hi=10.0)
+
+
+@dataclass
+class Config:
+    """The whole configuration, one table per stage."""
+
+    foreground: ForegroundConfig = field(default_factory=ForegroundConfig)
+    features: FeaturesConfig = field(default_factory=FeaturesConfig)
+    clustering: ClusteringConfig = field(default_factory=ClusteringConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    depth: DepthConfig = field(default_factory=DepthConfig)
+    proximity: ProximityConfig = field(default_factory=ProximityConfig)
+    decision: DecisionConfig = field(default_factory=DecisionConfig)
+
+    def validate(self) -> Config:
+        """Check every value against its schema; raise :class:`ConfigError` naming the key."""
+        for section_name, section in _sections(self):
+            hints = get_type_hints(type(section))
+            for f in dataclasses.fields(section):
+                _check_value(f"{section_name}.{f.name}", getattr(section, f.name),
+                             hints[f.name], f.metadata)
+        p = self.proximity
+        if p.scale_max < p.scale_min:
+            raise ConfigError("proximity.scale_max must be at least proximity.scale_min")
+        d = self.decision
+        if d.off_threshold > d.on_threshold:
+            raise ConfigError("decision.off_threshold must not exceed decision.on_threshold")
+        return self
+
+    def copy(self) -> Config:
+        return from_dict(to_dict(self))
+
+
+class Mode(str, enum.Enum):
+    """The thesis's ablations (Tables 5.5-5.9) as switches on one pipeline."""
+
+    PROPOSED = "proposed"
+    NO_FOREGROUND = "no-foreground"
+    FLOW_ONLY = "flow-only"
+    TEMPLATE_ONLY = "template-only"
+
+    @classmethod
+    def parse(cls, name: str | Mode) -> Mode:
+        if isinstance(name, Mode):
+            return name
+        try:
+            return cls(name)
+        except ValueError:
+            valid = ", ".join(m.value for m in cls)
+            raise ConfigError(f"unknown mode '{name}': choose one of {valid}") from None
+
+    def apply(self, config: Config) -> Config:
+        """A copy of ``config`` with this mode's stage switches set."""
+        cfg = config.copy()
+        if self is Mode.NO_FOREGROUND:
+            cfg.foreground.enabled = False
+        elif self is Mode.FLOW_ONLY:
+            cfg.proximity.enabled = False
+        elif self is Mode.TEMPLATE_ONLY:
+            cfg.depth.enabled = False
+        return cfg
+
+
+# ---------------------------------------------------------------------------------------------
+# dict / TOML conversion, overrides
+
+
+def _sections(cfg: Config) -> list[tuple[str, Any]]:
+    return [(f.name, getattr(cfg, f.name)) for f in dataclasses.fields(cfg)]
+
+
+def to_dict(cfg: Config) -> dict[str, dict[str, Any]]:
+    return {name: dataclasses.asdict(section) for name, section in _sections(cfg)}
+
+
+def keys() -> list[str]:
+    """Every valid ``stage.key``."""
+    cfg = Config()
+    return [f"{name}.{f.name}" for name, s in _sections(cfg) for f in dataclasses.fields(s)]
+
+
+def _suggest(name: str, candidates: list[str]) -> str:
+    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _check_value(key: str, value: Any, typ: Any, meta: Any) -> None:
+    base = getattr(typ, "__origin__", typ)
+    if base is list:
+        if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise ConfigError(f"{key} must be a list of numbers, got {value!r}")
+        items = value
+    elif typ is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, got {value!r}")
+        return
+    elif typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} must be an integer, got {value!r}")
+        items = [value]
+    elif typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value
+        ):
+            raise ConfigError(f"{key} must be a finite number, got {value!r}")
+        items = [value]
+    elif typ is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} must be a string, got {value!r}")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            raise ConfigError(
+                f"{key} must be one of {', '.join(choices)}, got '{value}'{_suggest(value, list(choices))}"
+            )
+        return
+    else:  # pragma: no cover - schema error
+        raise TypeError(f"unsupported schema type for {key}: {typ}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    for v in items:
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise ConfigError(f"{key} must lie in [{lo}, {hi}], got {v!r}")
+
+
+def _coerce(key: str, value: Any, typ: Any) -> Any:
+    if typ is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if getattr(typ, "__origin__", None) is list and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
+def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
+    """A validated config from nested ``{stage: {key: value}}``, on top of ``base``."""
+    src = base if base is not None else Config()
+    cfg = Config(**{name: dataclasses.replace(s) for name, s in _sections(src)})
+    sections = dict(_sections(cfg))
+    for name, values in data.items():
+        if name not in sections:
+            raise ConfigError(f"unknown configuration table '{name}'{_suggest(name, list(sections))}")
+        if not isinstance(values, dict):
+            raise ConfigError(f"'{name}' must be a table of keys, got {values!r}")
+        section = sections[name]
+        hints = get_type_hints(type(section))
+        for key, value in values.items():
+            if key not in hints:
+                dotted = f"{name}.{key}"
+                hint = _suggest(dotted, [f"{name}.{k}" for k in hints]) or _suggest(dotted, keys())
+                raise ConfigError(f"unknown configuration key '{dotted}'{hint}")
+            setattr(section, key, _coerce(f"{name}.{key}", value, hints[key]))
+    return cfg.validate()
+
+
+def load_toml(path: str | Path, base: Config | None = None) -> Config:
+    """Load a TOML configuration file; errors name the file, and the line where TOML gives it."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"configuration file not found: {p}") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read configuration file {p}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p} is not valid TOML: {exc}") from None
+    try:
+        return from_dict(data, base)
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``stage.key=value`` (value in TOML syntax; bare words are strings)."""
+    if "=" not in text:
+        raise ConfigError(f"--set expects stage.key=value, got '{text}'")
+    dotted, raw = text.split("=", 1)
+    dotted, raw = dotted.strip(), raw.strip()
+    if dotted.count(".") != 1:
+        raise ConfigError(
+            f"--set expects stage.key=value, got '{text}'{_suggest(dotted, keys())}"
+        )
+    stage, key = dotted.split(".")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return stage, key, value
+
+
+def apply_overrides(cfg: Config, overrides: list[str]) -> Config:
+    """``cfg`` with each ``stage.key=value`` applied, validated."""
+    data: dict[str, dict[str, Any]] = {}
+    for text in overrides:
+        stage, key, value = parse_override(text)
+        data.setdefault(stage, {})[key] = value
+    return from_dict(data, cfg) if data else cfg
+
+
+def build(config_path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
+    """Defaults, then the TOML file, then the overrides."""
+    cfg = load_toml(config_path) if config_path else Config()
+    return apply_overrides(cfg, overrides or [])
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def to_toml(cfg: Config, comments: bool = True) -> str:
+    """The configuration as TOML, each key with its description, unit and range as a comment."""
+    lines: list[str] = []
+    for name, section in _sections(cfg):
+        if lines:
+            lines.append("")
+        if comments and section.__doc__:
+            lines.append(f"# {section.__doc__.strip().splitlines()[0]}")
+        lines.append(f"[{name}]")
+        for f in dataclasses.fields(section):
+            line = f"{f.name} = {_toml_value(getattr(section, f.name))}"
+            if comments:
+                m = f.metadata
+                extra = []
+                if m.get("unit"):
+                    extra.append(m["unit"])
+                if m.get("choices"):
+                    extra.append("|".join(m["choices"]))
+                elif m.get("lo") is not None:
+                    extra.append(f"[{m['lo']:g}, {m['hi']:g}]")
+                suffix = f" ({', '.join(extra)})" if extra else ""
+                line = f"{line:<40} # {m.get('doc', '')}{suffix}"
+            lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def describe() -> list[tuple[str, Any, str, str, str]]:
+    """``(key, default, unit, range, description)`` for every parameter (docs and --help)."""
+    rows = []
+    for name, section in _sections(Config()):
+        for f in dataclasses.fields(section):
+            m = f.metadata
+            rng = "|".join(m["choices"]) if m.get("choices") else (
+                f"[{m['lo']:g}, {m['hi']:g}]" if m.get("lo") is not None else ""
+            )
+            rows.append((f"{name}.{f.name}", getattr(section, f.name), m.get("unit", ""), rng,
+                         m.get("doc", "")))
+    return rows

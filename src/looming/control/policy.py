@@ -1,0 +1,113 @@
+"""The decision: threat per image sector -> forward / left / right / stop and a body velocity.
+
+Threat of one obstacle, in [0, 1]:
+  * flow cue (depth stage): near points relative to ``flow_points_full``, times the obstacle's
+    near fraction when it is not classed near;
+  * expansion cue (proximity stage): ``ttc_threat_s / ttc_s`` for an approaching obstacle.
+The obstacle's threat is the larger of the cues that are on. A sector's threat is the largest
+obstacle threat in it, weighted by how much of the obstacle lies in the sector.
+
+The controller has hysteresis: it starts avoiding when the centre threat reaches ``on_threshold``,
+keeps its direction while avoiding (no left-right flip-flop, the thesis's Fig. 5.19 failure), and
+returns to forward only after the centre threat stayed under ``off_threshold`` for ``hold_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from looming.config import DecisionConfig
+from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
+
+
+def obstacle_threat(n_near: int, near_fraction: float, near: bool, approaching: bool,
+                    ttc_s: float, cfg: DecisionConfig, use_flow: bool, use_expansion: bool) -> float:
+    """Threat of one obstacle in [0, 1] from its flow and expansion cues."""
+    threat = 0.0
+    if use_flow:
+        t_flow = min(1.0, n_near / cfg.flow_points_full)
+        threat = t_flow if near else t_flow * near_fraction * 0.5
+    if use_expansion and approaching and ttc_s > 0:
+        threat = max(threat, min(1.0, cfg.ttc_threat_s / ttc_s) if math.isfinite(ttc_s) else 0.0)
+    return float(min(1.0, max(0.0, threat)))
+
+
+def sector_threat(obstacles: Sequence[Obstacle], width_px: int, cfg: DecisionConfig) -> Threat:
+    """Threat per sector (left, centre, right) of a frame ``width_px`` wide."""
+    c0 = width_px * (1.0 - cfg.centre_width) / 2.0
+    c1 = width_px - c0
+    sectors = ((0.0, c0), (c0, c1), (c1, float(width_px)))
+    out = [0.0, 0.0, 0.0]
+    for ob in obstacles:
+        if ob.threat <= 0:
+            continue
+        x, _, w, _ = ob.bbox_px
+        for i, (a, b) in enumerate(sectors):
+            if b <= a:
+                continue
+            overlap = max(0.0, min(x + w, b) - max(x, a))
+            frac = overlap / max(1.0, min(float(w), b - a))
+            out[i] = max(out[i], ob.threat * min(1.0, frac))
+    return Threat(*(min(1.0, v) for v in out))
+
+
+class Controller:
+    """Hysteresis state machine from sector threats to a command and a velocity."""
+
+    def __init__(self, cfg: DecisionConfig) -> None:
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = Command.FORWARD
+        self._clear_since: float | None = None
+
+    def _velocity(self, command: Command) -> Velocity:
+        c = self.cfg
+        if command is Command.FORWARD:
+            v = Velocity(c.cruise_mps, 0.0, 0.0, 0.0)
+        elif command is Command.LEFT:
+            v = Velocity(c.avoid_forward_mps, c.avoid_lateral_mps, 0.0, 0.0)
+        elif command is Command.RIGHT:
+            v = Velocity(c.avoid_forward_mps, -c.avoid_lateral_mps, 0.0, 0.0)
+        else:
+            v = Velocity()
+        return v.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
+
+    def _direction(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int) -> Command:
+        """Away from the threat: the freer side, or away from the threat's centre of mass."""
+        if abs(threat.left - threat.right) > 0.15:
+            return Command.LEFT if threat.left < threat.right else Command.RIGHT
+        total = sum(o.threat for o in obstacles)
+        if total > 0:
+            x_mean = sum(o.threat * o.centre_px[0] for o in obstacles) / total
+            return Command.RIGHT if x_mean < width_px / 2.0 else Command.LEFT
+        return Command.LEFT if threat.left <= threat.right else Command.RIGHT
+
+    def decide(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int,
+               t_s: float) -> ControlOutput:
+        c = self.cfg
+        blocked = min(threat.left, threat.centre, threat.right) >= c.stop_threshold
+        if blocked:
+            self.state, self._clear_since = Command.STOP, None
+        elif self.state is Command.FORWARD:
+            if threat.centre >= c.on_threshold:
+                self.state, self._clear_since = self._direction(threat, obstacles, width_px), None
+        elif self.state is Command.STOP:
+            if threat.centre < c.on_threshold:
+                self.state = self._direction(threat, obstacles, width_px)
+        else:  # avoiding LEFT or RIGHT
+            target = threat.left if self.state is Command.LEFT else threat.right
+            other = threat.right if self.state is Command.LEFT else threat.left
+            if target >= c.on_threshold and other < c.off_threshold:
+                self.state = Command.RIGHT if self.state is Command.LEFT else Command.LEFT
+                self._clear_since = None
+            elif threat.centre < c.off_threshold:
+                if self._clear_since is None:
+                    self._clear_since = t_s
+                if t_s - self._clear_since >= c.hold_s:
+                    self.state, self._clear_since = Command.FORWARD, None
+            else:
+                self._clear_since = None
+        return ControlOutput(self.state, self._velocity(self.state))

@@ -1,0 +1,123 @@
+"""Background/foreground classification with contour filtering (thesis 4.1, Algorithm 1).
+
+The background model is OpenCV's ``BackgroundSubtractorMOG`` (KaewTraKulPong & Bowden, from
+opencv-contrib ``cv2.bgsegm``), learning rate 0.1, or MOG2 by name. Inside an optional region of
+interest, contours with an area under ``min_contour_area`` (1%) of the region are dropped and the
+rest are filled, giving a binary mask.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+
+from looming.config import ForegroundConfig
+from looming.errors import ConfigError
+from looming.perception.base import Stage
+
+
+def _make_mog(cfg: ForegroundConfig) -> cv2.BackgroundSubtractor:
+    if not hasattr(cv2, "bgsegm"):
+        raise ConfigError(
+            "foreground.method = mog needs cv2.bgsegm from opencv-contrib-python-headless; "
+            "uninstall opencv-python and reinstall opencv-contrib-python-headless"
+        )
+    return cv2.bgsegm.createBackgroundSubtractorMOG(history=cfg.history, nmixtures=cfg.mixtures)
+
+
+def _make_mog2(cfg: ForegroundConfig) -> cv2.BackgroundSubtractor:
+    sub = cv2.createBackgroundSubtractorMOG2(history=cfg.history, detectShadows=False)
+    sub.setNMixtures(cfg.mixtures)
+    return sub
+
+
+#: background models by name (``foreground.method``).
+BACKGROUND_MODELS: dict[str, Callable[[ForegroundConfig], cv2.BackgroundSubtractor]] = {
+    "mog": _make_mog,
+    "mog2": _make_mog2,
+}
+
+
+def roi_rect(shape: tuple[int, ...], roi: list[float]) -> tuple[int, int, int, int]:
+    """The ROI ``[x, y, w, h]`` (fractions) as a pixel rectangle ``(x, y, w, h)`` of ``shape``."""
+    h, w = shape[:2]
+    fx, fy, fw, fh = roi
+    x0 = int(round(fx * w))
+    y0 = int(round(fy * h))
+    x1 = min(w, int(round((fx + fw) * w)))
+    y1 = min(h, int(round((fy + fh) * h)))
+    if x1 <= x0 or y1 <= y0:
+        raise ConfigError(f"foreground.roi {roi} leaves no pixels of a {w}x{h} frame")
+    return x0, y0, x1 - x0, y1 - y0
+
+
+def filter_contours(mask: np.ndarray, min_area_px: float, fill: bool = True) -> np.ndarray:
+    """Drop contours with an area under ``min_area_px`` and fill the others (Algorithm 1).
+
+    Args:
+        mask: ``(H, W) uint8`` binary mask (non-zero = foreground).
+        min_area_px: contour area threshold in px^2 (theta).
+        fill: fill each kept contour (True, the thesis) or keep only its original pixels.
+
+    Returns:
+        ``(H, W) uint8`` mask, 255 inside kept contours.
+    """
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    out = np.zeros_like(mask)
+    kept = [c for c in contours if cv2.contourArea(c) >= min_area_px]
+    if kept:
+        cv2.drawContours(out, kept, -1, 255, thickness=cv2.FILLED)
+        if not fill:
+            out = cv2.bitwise_and(out, np.where(mask > 0, 255, 0).astype(np.uint8))
+    return out
+
+
+class Foreground(Stage):
+    """MOG foreground mask with contour filtering.
+
+    ``process(grey)`` returns the ``(H, W) uint8`` mask of the whole frame (0 outside the ROI).
+    ``raw`` holds the last unfiltered MOG mask (for evaluation and the overlay).
+    """
+
+    name = "foreground"
+
+    def __init__(self, cfg: ForegroundConfig) -> None:
+        if cfg.method not in BACKGROUND_MODELS:
+            raise ConfigError(
+                f"unknown foreground.method '{cfg.method}': choose one of "
+                f"{', '.join(BACKGROUND_MODELS)}"
+            )
+        self.cfg = cfg
+        self.raw: np.ndarray | None = None
+        self._model: cv2.BackgroundSubtractor | None = None
+
+    def reset(self) -> None:
+        self._model = None
+        self.raw = None
+
+    def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
+        cfg = self.cfg
+        if self._model is None:
+            self._model = BACKGROUND_MODELS[cfg.method](cfg)
+        x, y, w, h = roi_rect(grey.shape, cfg.roi)
+        region = grey[y : y + h, x : x + w]
+        if cfg.downscale > 1.0:
+            small = cv2.resize(region, (max(1, int(w / cfg.downscale)), max(1, int(h / cfg.downscale))),
+                               interpolation=cv2.INTER_AREA)
+            raw_small = self._model.apply(small, learningRate=cfg.learning_rate)
+            raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
+        else:
+            raw = self._model.apply(region, learningRate=cfg.learning_rate)
+        raw = np.where(raw > 127, 255, 0).astype(np.uint8)  # MOG2 shadows (127) count as background
+        if filter_contours_:
+            region_mask = filter_contours(raw, cfg.min_contour_area * w * h, cfg.fill)
+        else:
+            region_mask = raw
+        full = np.zeros(grey.shape[:2], np.uint8)
+        full[y : y + h, x : x + w] = region_mask
+        raw_full = np.zeros(grey.shape[:2], np.uint8)
+        raw_full[y : y + h, x : x + w] = raw
+        self.raw = raw_full
+        return full

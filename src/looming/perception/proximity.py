@@ -1,0 +1,179 @@
+"""Proximity by multi-scale template matching (thesis 4.5, Algorithm 3), with a time baseline and
+a time to contact.
+
+For each obstacle, the current frame's window around it is matched (TM_CCOEFF_NORMED, eq. 19)
+against the frame ``baseline_s`` earlier enlarged by each scale in ``scale_min..scale_max``
+(``n_scales`` sizes; 1.1..1.9 in 9 sizes as in the thesis) and, by default, 1.0. The best scale s
+says how much the obstacle grew; it is approaching when s >= ``s_theta`` with a score of at least
+``min_score``, and its time to contact is ``tau = dt / (s - 1)`` (Lee 1976, thesis ref. [48]), s
+refined between the sampled scales by a parabola through the best score and its neighbours.
+
+Why the baseline: at 1 m/s and 15 fps an obstacle 2 m away grows by about 3.5% a frame, so
+consecutive frames never reach the thesis's scales; a baseline of 0.3 s brings 2 m to about 1.18.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from looming.config import ProximityConfig
+from looming.perception.base import Stage
+
+
+@dataclass(frozen=True)
+class ScaleMatch:
+    """The result of matching one window.
+
+    Attributes:
+        scale: best (refined) scale, 1.0 = no growth; ``nan`` if the window could not be matched.
+        score: TM_CCOEFF_NORMED score at the best sampled scale.
+        dt_s: time between the baseline frame and the current one, s.
+        ttc_s: ``dt_s / (scale - 1)`` when scale > 1, else ``inf``.
+    """
+
+    scale: float
+    score: float
+    dt_s: float
+    ttc_s: float
+
+
+NO_MATCH = ScaleMatch(float("nan"), float("nan"), 0.0, math.inf)
+
+
+def scales_of(cfg: ProximityConfig) -> np.ndarray:
+    """The sampled scales, ascending: 1.0 (if ``include_unit_scale``) then scale_min..scale_max."""
+    s = np.linspace(cfg.scale_min, cfg.scale_max, cfg.n_scales)
+    if cfg.include_unit_scale and cfg.scale_min > 1.0:
+        s = np.concatenate(([1.0], s))
+    return s
+
+
+def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, int],
+                 prev_centre: tuple[float, float], scales: np.ndarray, search_px: int,
+                 max_side_px: int) -> tuple[int, np.ndarray] | None:
+    """Score each scale: the current window ``box`` against the baseline frame around
+    ``prev_centre`` enlarged by the scale.
+
+    Returns the index of the best scale and the ``(S,)`` scores, or ``None`` when the window
+    falls off the frame.
+    """
+    x, y, w, h = box
+    templ = curr[y : y + h, x : x + w]
+    if templ.size == 0 or templ.std() < 1.0:
+        return None
+    shrink = min(1.0, max_side_px / max(w, h))
+    if shrink < 1.0:
+        templ = cv2.resize(templ, (max(8, int(w * shrink)), max(8, int(h * shrink))),
+                           interpolation=cv2.INTER_AREA)
+    th, tw = templ.shape[:2]
+    H, W = prev.shape[:2]
+    pcx, pcy = prev_centre
+    scores = np.full(len(scales), -1.0)
+    for i, s in enumerate(scales):
+        # Region of the baseline frame that grows onto the window at scale s, plus a search margin
+        # (search_px in the current frame's pixels).
+        half_w = (w / 2.0 + search_px / shrink) / s
+        half_h = (h / 2.0 + search_px / shrink) / s
+        x0, x1 = int(round(pcx - half_w)), int(round(pcx + half_w))
+        y0, y1 = int(round(pcy - half_h)), int(round(pcy + half_h))
+        if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+            # clip: a partly visible region is still matched on what is left
+            x0, y0, x1, y1 = max(0, x0), max(0, y0), min(W, x1), min(H, y1)
+        if x1 - x0 < 4 or y1 - y0 < 4:
+            continue
+        region = prev[y0:y1, x0:x1]
+        f = s * shrink
+        big = cv2.resize(region, (max(1, int(round((x1 - x0) * f))), max(1, int(round((y1 - y0) * f)))),
+                         interpolation=cv2.INTER_LINEAR)
+        if big.shape[0] < th or big.shape[1] < tw:
+            continue
+        res = cv2.matchTemplate(big, templ, cv2.TM_CCOEFF_NORMED)
+        scores[i] = float(res.max())
+    if not np.isfinite(scores).any() or scores.max() <= -1.0:
+        return None
+    return int(np.argmax(scores)), scores
+
+
+def refine(scales: np.ndarray, scores: np.ndarray, best: int) -> float:
+    """Sub-sample scale: the vertex of the parabola through the best score and its neighbours."""
+    if best == 0 or best == len(scales) - 1:
+        return float(scales[best])
+    y0, y1, y2 = scores[best - 1], scores[best], scores[best + 1]
+    denom = y0 - 2 * y1 + y2
+    if denom >= 0 or min(y0, y2) <= -1.0:
+        return float(scales[best])
+    offset = 0.5 * (y0 - y2) / denom  # in units of the local step, within [-0.5, 0.5]
+    step = scales[best + 1] - scales[best] if offset > 0 else scales[best] - scales[best - 1]
+    return float(scales[best] + max(-0.5, min(0.5, offset)) * step)
+
+
+class Proximity(Stage):
+    """Keeps a short history of grey frames and matches obstacles against the baseline frame.
+
+    ``push(grey, t_s)`` adds the current frame; ``process(box, centre, shift)`` matches one
+    obstacle: ``box`` its window in the current frame, ``shift_px`` its expected displacement
+    from the baseline frame to now (from the tracked flow), px.
+    """
+
+    name = "proximity"
+
+    def __init__(self, cfg: ProximityConfig) -> None:
+        self.cfg = cfg
+        self.scales = scales_of(cfg)
+        self._history: deque[tuple[float, np.ndarray]] = deque(maxlen=256)
+
+    def reset(self) -> None:
+        self._history.clear()
+
+    def push(self, grey: np.ndarray, t_s: float) -> None:
+        self._history.append((t_s, grey))
+        # keep a little more than the baseline
+        while len(self._history) > 2 and self._history[1][0] <= t_s - self.cfg.baseline_s - 1e-9:
+            self._history.popleft()
+
+    def baseline(self) -> tuple[float, np.ndarray] | None:
+        """The frame closest to ``baseline_s`` before the newest (never the newest itself)."""
+        if len(self._history) < 2:
+            return None
+        t_now = self._history[-1][0]
+        target = t_now - self.cfg.baseline_s
+        best = min(list(self._history)[:-1], key=lambda item: abs(item[0] - target))
+        return best
+
+    def process(self, box: tuple[int, int, int, int], shift_px: tuple[float, float] = (0.0, 0.0)
+                ) -> ScaleMatch:
+        base = self.baseline()
+        if base is None:
+            return NO_MATCH
+        t_prev, prev = base
+        t_now, curr = self._history[-1]
+        dt = t_now - t_prev
+        if dt <= 0:
+            return NO_MATCH
+        cfg = self.cfg
+        x, y, w, h = box
+        H, W = curr.shape[:2]
+        # grow the window by the margin, to at least the minimum template side
+        mw = max(cfg.min_template_px, int(round(w * (1 + 2 * cfg.template_margin))))
+        mh = max(cfg.min_template_px, int(round(h * (1 + 2 * cfg.template_margin))))
+        cx, cy = x + w / 2.0, y + h / 2.0
+        x0 = int(max(0, min(W - mw, round(cx - mw / 2.0))))
+        y0 = int(max(0, min(H - mh, round(cy - mh / 2.0))))
+        mw, mh = min(mw, W - x0), min(mh, H - y0)
+        if mw < 8 or mh < 8:
+            return NO_MATCH
+        win_cx, win_cy = x0 + mw / 2.0, y0 + mh / 2.0
+        prev_centre = (win_cx - shift_px[0], win_cy - shift_px[1])
+        found = match_scales(prev, curr, (x0, y0, mw, mh), prev_centre, self.scales,
+                             cfg.search_px, cfg.max_template_px)
+        if found is None:
+            return NO_MATCH
+        best, scores = found
+        scale = refine(self.scales, scores, best)
+        ttc = dt / (scale - 1.0) if scale > 1.0 + 1e-6 else math.inf
+        return ScaleMatch(scale, float(scores[best]), dt, ttc)

@@ -1,0 +1,48 @@
+"""Pyramidal Lucas-Kanade tracking (thesis 4.2, Bouguet's algorithm, Fig. 3.5) with a
+forward-backward check."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from looming.config import TrackingConfig
+from looming.perception.base import Stage
+
+
+class Tracking(Stage):
+    """``process(prev_grey, grey, points)`` -> (ok ``(N,) bool``, new positions ``(N, 2)``).
+
+    A point is kept when LK converged (status 1) both ways, the backward track returns within
+    ``fb_max_px`` of where it started, and it stays inside the image.
+    """
+
+    name = "tracking"
+
+    def __init__(self, cfg: TrackingConfig) -> None:
+        self.cfg = cfg
+        self._criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT,
+                          cfg.max_iterations, cfg.epsilon)
+
+    def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = self.cfg.window_px
+        nxt, status, _err = cv2.calcOpticalFlowPyrLK(
+            a, b, pts.reshape(-1, 1, 2), None, winSize=(w, w), maxLevel=self.cfg.max_level,
+            criteria=self._criteria,
+        )
+        return nxt.reshape(-1, 2), status.reshape(-1).astype(bool)
+
+    def process(self, prev_grey: np.ndarray, grey: np.ndarray,
+                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = points.shape[0]
+        if n == 0:
+            return np.zeros(0, bool), np.empty((0, 2), np.float32)
+        pts = np.ascontiguousarray(points, dtype=np.float32)
+        nxt, ok = self._lk(prev_grey, grey, pts)
+        if self.cfg.fb_max_px > 0:
+            back, ok_back = self._lk(grey, prev_grey, nxt)
+            fb = np.hypot(*(back - pts).T)
+            ok &= ok_back & (fb <= self.cfg.fb_max_px)
+        h, w = grey.shape[:2]
+        ok &= (nxt[:, 0] >= 0) & (nxt[:, 0] < w) & (nxt[:, 1] >= 0) & (nxt[:, 1] < h)
+        return ok, nxt.astype(np.float32)

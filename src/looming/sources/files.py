@@ -1,0 +1,220 @@
+"""Video files, image folders and cameras through OpenCV."""
+
+from __future__ import annotations
+
+import logging
+import re
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from looming.errors import SourceError
+from looming.sources.base import Frame, Source
+
+log = logging.getLogger(__name__)
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".tif", ".tiff",
+                  ".webp")
+
+
+def natural_key(path: Path) -> tuple[object, ...]:
+    """Sort key that orders numbers by value: frame_2 before frame_10."""
+    parts = re.split(r"(\d+)", path.name)
+    return tuple(int(p) if p.isdigit() else p.lower() for p in parts)
+
+
+def frame_number(path: Path) -> int | None:
+    """The last number in a file name (``frame_12.pgm`` -> 12), or ``None``."""
+    numbers = re.findall(r"\d+", path.stem)
+    return int(numbers[-1]) if numbers else None
+
+
+class VideoFileSource(Source):
+    """A video file read with OpenCV/FFmpeg; frame ``i`` is at ``i / fps`` seconds (float fps, so
+    29.97 stays 29.97; 30 fps is assumed when the container gives none)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.name = self.path.name
+        if not self.path.exists():
+            raise SourceError(f"video file not found: {self.path}")
+        if not self.path.is_file():
+            raise SourceError(f"not a video file: {self.path}")
+        cap = cv2.VideoCapture(str(self.path))
+        try:
+            if not cap.isOpened():
+                raise SourceError(
+                    f"cannot open {self.path} as a video (not a format OpenCV/FFmpeg reads)"
+                )
+            fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+            self.fps = fps if fps > 0 else None
+            n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+            self.length = n if n > 0 else None
+            ok, _ = cap.read()
+            if not ok:
+                raise SourceError(f"{self.path} holds no readable video frame")
+        finally:
+            cap.release()
+
+    def frames(self) -> Iterator[Frame]:
+        cap = cv2.VideoCapture(str(self.path))
+        try:
+            period = 1.0 / self.fps if self.fps else 1.0 / 30.0
+            index = 0
+            failures = 0
+            while True:
+                ok = cap.grab()
+                if not ok:
+                    # A failed grab is the end, unless frames remain (a corrupt packet).
+                    if self.length is not None and index < self.length - 1 and failures < 5:
+                        failures += 1
+                        yield Frame(None, index * period, index)
+                        index += 1
+                        continue
+                    break
+                ok, image = cap.retrieve()
+                yield Frame(image if ok else None, index * period, index)
+                index += 1
+                failures = 0
+        finally:
+            cap.release()
+
+
+class ImageFolderSource(Source):
+    """A folder of images in natural order (frame_2 before frame_10)."""
+
+    def __init__(self, path: str | Path, fps: float = 30.0) -> None:
+        self.path = Path(path)
+        self.name = self.path.name
+        if not self.path.is_dir():
+            raise SourceError(f"image folder not found: {self.path}")
+        self.files = sorted(
+            (p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()),
+            key=natural_key,
+        )
+        if not self.files:
+            raise SourceError(
+                f"{self.path} holds no images ({', '.join(s[1:] for s in IMAGE_SUFFIXES[:6])}, ...)"
+            )
+        self.fps = fps
+        self.length = len(self.files)
+
+    def frames(self) -> Iterator[Frame]:
+        for index, path in enumerate(self.files):
+            image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            if image is not None:
+                image = _to_uint8_bgr_or_grey(image)
+            yield Frame(image, index / self.fps, index)
+
+
+def _to_uint8_bgr_or_grey(image: np.ndarray) -> np.ndarray:
+    if image.dtype != np.uint8:
+        image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    return image
+
+
+class CameraSource(Source):
+    """A live camera (``cam:N``) with latest-frame semantics: a capture thread keeps only the
+    newest frame, so a slow consumer never builds a backlog."""
+
+    live = True
+
+    def __init__(self, device: int | str, open_timeout_s: float = 5.0) -> None:
+        self.device = device
+        self.name = f"cam:{device}"
+        self._cap = cv2.VideoCapture(device)
+        if not self._cap.isOpened():
+            self._cap.release()
+            raise SourceError(f"cannot open camera {device}")
+        fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.fps = fps if fps > 0 else None
+        self.latest = LatestFrame()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"capture-{device}", daemon=True)
+        self._thread.start()
+        self.open_timeout_s = open_timeout_s
+
+    def _run(self) -> None:
+        index = 0
+        try:
+            while not self._stop.is_set():
+                ok, image = self._cap.read()
+                if not ok:
+                    break
+                self.latest.put(Frame(image, time.monotonic(), index))
+                index += 1
+        finally:
+            self.latest.close()
+
+    def frames(self) -> Iterator[Frame]:
+        while True:
+            frame = self.latest.get(timeout_s=self.open_timeout_s)
+            if frame is None:
+                return
+            yield frame
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        self._cap.release()
+
+
+class LatestFrame:
+    """A one-slot mailbox: ``put`` replaces, ``get`` waits for a frame newer than the last one
+    taken. Counts the frames that were replaced before anyone took them (``dropped``)."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._frame: Frame | None = None
+        self._closed = False
+        self.dropped = 0
+
+    def put(self, frame: Frame) -> None:
+        with self._cond:
+            if self._frame is not None:
+                self.dropped += 1
+            self._frame = frame
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def get(self, timeout_s: float | None = None) -> Frame | None:
+        """The newest frame not yet taken; ``None`` when closed (and empty) or on time-out."""
+        with self._cond:
+            if not self._cond.wait_for(lambda: self._frame is not None or self._closed,
+                                       timeout=timeout_s):
+                return None
+            frame, self._frame = self._frame, None
+            return frame
+
+
+def open_source(spec: str, **kwargs: object) -> Source:
+    """Open a source from a command-line string: a video file, an image folder, ``cam:N``, or a
+    ROS bag / MCAP file (``topic=`` keyword)."""
+    if spec.startswith("cam:"):
+        dev = spec[4:]
+        return CameraSource(int(dev) if dev.isdigit() else dev)
+    path = Path(spec)
+    if path.is_dir() and not _is_ros2_bag_dir(path):
+        return ImageFolderSource(path)
+    if path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir() and _is_ros2_bag_dir(path)):
+        from looming.sources.bag import BagSource  # optional: rosbags
+
+        return BagSource(path, topic=kwargs.get("topic"))  # type: ignore[arg-type]
+    if not path.exists():
+        raise SourceError(f"source not found: {spec} (give a video file, an image folder or cam:N)")
+    return VideoFileSource(path)
+
+
+def _is_ros2_bag_dir(path: Path) -> bool:
+    return (path / "metadata.yaml").exists()
