@@ -213,6 +213,18 @@ class DecisionConfig:
 
 
 @dataclass
+class SafetyConfig:
+    """Fail-safe rules for live vehicles (never fly blind)."""
+
+    stale_after_s: float = param(0.3, "hover when the newest frame is older than this",
+                                 unit="s", lo=0.01, hi=10.0)
+    land_after_s: float = param(3.0, "land when a fault (stale, error, link) lasts this long",
+                                unit="s", lo=0.0, hi=120.0)
+    command_rate_hz: float = param(20.0, "rate at which set-points are re-sent to the vehicle",
+                                   unit="Hz", lo=1.0, hi=200.0)
+
+
+@dataclass
 class Config:
     """The whole configuration, one table per stage."""
 
@@ -223,6 +235,7 @@ class Config:
     depth: DepthConfig = field(default_factory=DepthConfig)
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     def validate(self) -> Config:
         """Check every value against its schema; raise :class:`ConfigError` naming the key."""
