@@ -1,0 +1,242 @@
+"""Collision evaluation on DroNet / PULP-DroNet labelled sequences.
+
+Layout (``DIR``): one folder per sequence (or ``DIR`` itself is one sequence) holding
+``frame_N.pgm`` (sorted by the number N, not alphabetically) and ``labels.txt``, one 0/1 label a
+line for each frame in that order (1: the vehicle must not continue, DroNet's convention). A gap
+in the frame numbers is a cut: the pipeline is reset there. Frame times are ``N / fps``.
+
+Per frame the evaluation takes:
+
+* the **score**: the centre-sector threat (:class:`~looming.types.Threat` ``.centre``), the value
+  the controller compares with ``decision.on_threshold``; a side threat alone does not block the
+  way ahead, and DroNet's label says whether the way ahead is blocked;
+* the **decision**: an alarm when the command is not ``forward`` (avoid left/right or stop).
+
+Reported per sequence and pooled over all frames: ROC AUC of the score (ties count one half),
+precision, recall, F1 and accuracy of the decision, and the warning lead in frames: the first
+label-1 frame minus the onset of the alarm that is on at that frame (or, if none is, minus the
+first onset after it, giving a negative lead); ``None`` when no alarm comes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from looming.config import Config, Mode
+from looming.eval.common import (
+    DatasetError,
+    Report,
+    new_figure,
+    numbered,
+    read_grey,
+    require_dir,
+    require_file,
+    table,
+)
+from looming.eval.metrics import binary_scores, confusion, roc_auc, roc_curve
+from looming.perception.pipeline import Pipeline
+from looming.types import Command
+
+log = logging.getLogger(__name__)
+
+LAYOUT = "DroNet collision"
+#: DroNet (Loquercio et al. 2018) on its collision test set.
+DRONET = {"accuracy": 0.954, "f1": 0.901}
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """One labelled sequence: frame numbers ``(N,)``, paths and labels ``(N,) bool``."""
+
+    name: str
+    folder: Path
+    numbers: np.ndarray
+    paths: tuple[Path, ...]
+    labels: np.ndarray
+
+
+def read_sequence(folder: Path) -> Sequence:
+    """Check one sequence folder; :class:`DatasetError` names what is missing or inconsistent."""
+    lab_path = require_file(folder, "labels.txt", LAYOUT)
+    frames = numbered(folder, "frame_*.pgm")
+    if not frames:
+        raise DatasetError(f"{folder} has no frame_N.pgm images: a {LAYOUT} sequence needs them")
+    tokens = lab_path.read_text().split()
+    if any(t not in ("0", "1") for t in tokens):
+        bad = next(t for t in tokens if t not in ("0", "1"))
+        raise DatasetError(f"{lab_path} must hold one 0 or 1 a line, found '{bad}'")
+    if len(tokens) != len(frames):
+        raise DatasetError(
+            f"{lab_path} has {len(tokens)} labels but {folder} has {len(frames)} frame_N.pgm images"
+        )
+    numbers = np.array([n for n, _ in frames], np.int64)
+    return Sequence(folder.name, folder, numbers, tuple(p for _, p in frames),
+                    np.array([t == "1" for t in tokens], bool))
+
+
+def open_collision(path: str | Path) -> list[Sequence]:
+    """The sequences under ``path`` (sub-folders with ``labels.txt``, or ``path`` itself)."""
+    root = require_dir(path, f"{LAYOUT} dataset")
+    if (root / "labels.txt").is_file():
+        return [read_sequence(root)]
+    subs = sorted((p for p in root.iterdir() if p.is_dir() and any(p.glob("frame_*.pgm"))),
+                  key=lambda p: p.name)
+    if not subs:
+        raise DatasetError(
+            f"{root} has no sequence folders: a {LAYOUT} dataset needs folders of frame_N.pgm "
+            "with a labels.txt"
+        )
+    return [read_sequence(p) for p in subs]
+
+
+@dataclass
+class SequenceRun:
+    """The pipeline's per-frame output on one sequence, ``(N,)`` arrays."""
+
+    seq: Sequence
+    score: np.ndarray
+    max_threat: np.ndarray
+    alarm: np.ndarray
+    commands: list[str]
+
+
+def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
+                 bar: Any = None) -> SequenceRun:
+    """Run the pipeline through ``seq`` (reset at every gap in the frame numbers)."""
+    pipe = Pipeline(config, mode)
+    n = len(seq.paths)
+    score = np.zeros(n)
+    max_threat = np.zeros(n)
+    alarm = np.zeros(n, bool)
+    commands = []
+    prev_num = None
+    for i, (num, path) in enumerate(zip(seq.numbers, seq.paths, strict=True)):
+        if prev_num is not None and num != prev_num + 1:
+            log.info("%s: gap from frame %d to %d, resetting the pipeline", seq.name, prev_num, num)
+            pipe.reset()
+        prev_num = num
+        res = pipe.process(read_grey(path), float(num) / fps, frame=int(num))
+        score[i] = res.threat.centre
+        max_threat[i] = res.threat.max
+        alarm[i] = res.command is not Command.FORWARD
+        commands.append(res.command.value)
+        if bar is not None:
+            bar.update(1)
+    return SequenceRun(seq, score, max_threat, alarm, commands)
+
+
+def warning_lead(alarm: np.ndarray, labels: np.ndarray) -> int | None:
+    """Frames from the onset of the relevant alarm to the first label 1 (see module doc)."""
+    pos = np.flatnonzero(labels)
+    if pos.size == 0:
+        return None
+    first = int(pos[0])
+    onsets = np.flatnonzero(alarm & ~np.concatenate(([False], alarm[:-1])))
+    if alarm[first]:
+        return first - int(onsets[onsets <= first].max())
+    later = onsets[onsets > first]
+    return first - int(later[0]) if later.size else None
+
+
+def scores_of(score: np.ndarray, max_threat: np.ndarray, alarm: np.ndarray,
+              labels: np.ndarray) -> dict[str, Any]:
+    """AUC of the score (and of the max sector threat) and the decision's metrics."""
+    s = binary_scores(confusion(alarm, labels))
+    return {
+        "frames": int(labels.size), "positives": int(labels.sum()),
+        "alarms": int(alarm.sum()),
+        "auc": roc_auc(score, labels), "auc_max_sector": roc_auc(max_threat, labels),
+        "precision": s["precision"], "recall": s["recall"], "f1": s["f1"],
+        "accuracy": s["accuracy"], "tp": s["tp"], "fp": s["fp"], "tn": s["tn"], "fn": s["fn"],
+    }
+
+
+def evaluate_collision(path: str | Path, config: Config | None = None,
+                       mode: Mode | str = Mode.PROPOSED, fps: float = 10.0,
+                       progress: bool = False) -> Report:
+    """Run the pipeline through every sequence and score it (see module doc)."""
+    from tqdm import tqdm
+
+    if not (fps > 0 and math.isfinite(fps)):
+        raise DatasetError(f"--fps must be a positive number, got {fps}")
+    seqs = open_collision(path)
+    cfg = config or Config()
+    runs = []
+    with tqdm(total=sum(len(s.paths) for s in seqs), desc="collision", unit="frame",
+              disable=not progress) as bar:
+        for seq in seqs:
+            runs.append(run_sequence(seq, cfg, mode, fps, bar))
+    return _report(Path(path), runs, Mode.parse(mode), fps)
+
+
+def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Report:
+    rep = Report("collision", f"Collision detection on {root.name} ({mode.value})")
+    per_seq = {}
+    for r in runs:
+        d = scores_of(r.score, r.max_threat, r.alarm, r.seq.labels)
+        d["warning_lead_frames"] = warning_lead(r.alarm, r.seq.labels)
+        per_seq[r.seq.name] = d
+    score = np.concatenate([r.score for r in runs])
+    mx = np.concatenate([r.max_threat for r in runs])
+    alarm = np.concatenate([r.alarm for r in runs])
+    labels = np.concatenate([r.seq.labels for r in runs])
+    overall = scores_of(score, mx, alarm, labels)
+    leads = [d["warning_lead_frames"] for d in per_seq.values() if d["warning_lead_frames"] is not None]
+    overall["mean_warning_lead_frames"] = float(np.mean(leads)) if leads else None
+    rep.overall.update(overall)
+    rep.data.update({
+        "dataset": str(root), "mode": mode.value, "fps": fps,
+        "score": "centre-sector threat", "decision": "command != forward",
+        "sequences": per_seq, "dronet": DRONET,
+        "frames": {r.seq.name: {"frame": r.seq.numbers.tolist(), "label": r.seq.labels.astype(int).tolist(),
+                                "score": np.round(r.score, 4).tolist(), "alarm": r.alarm.astype(int).tolist(),
+                                "command": r.commands} for r in runs},
+    })
+    cols = ["sequence", "frames", "positives", "alarms", "AUC", "AUC max", "precision", "recall",
+            "F1", "accuracy", "lead frames"]
+    rows = [[name, d["frames"], d["positives"], d["alarms"], d["auc"], d["auc_max_sector"],
+             d["precision"], d["recall"], d["f1"], d["accuracy"], d["warning_lead_frames"]]
+            for name, d in per_seq.items()]
+    rows.append(["overall", overall["frames"], overall["positives"], overall["alarms"],
+                 overall["auc"], overall["auc_max_sector"], overall["precision"],
+                 overall["recall"], overall["f1"], overall["accuracy"],
+                 overall["mean_warning_lead_frames"]])
+    rows.append(["DroNet (paper)", None, None, None, None, None, None, None, DRONET["f1"],
+                 DRONET["accuracy"], None])
+    rep.section(f"Per sequence and pooled, {fps:g} fps assumed", table(cols, rows))
+    rep.section(
+        "How it is scored",
+        "Score = centre-sector threat per frame (AUC max = the largest sector threat instead); "
+        "alarm = the command is not forward. Lead = first label-1 frame minus the onset of the "
+        "alarm active there (negative: the alarm came late). DroNet's figures are on its own "
+        "test set (a CNN trained on labelled collisions); looming is not trained.",
+    )
+    fig, axes_list = new_figure(7, 2.2 * len(runs), rows=len(runs))
+    for ax, r in zip(axes_list, runs, strict=True):
+        x = np.arange(len(r.score))
+        ax.fill_between(x, 0, r.seq.labels.astype(float), step="mid", color="red", alpha=0.15,
+                        label="label 1")
+        ax.plot(x, r.score, label="centre threat", lw=1)
+        ax.plot(x, r.alarm * 0.95, "k.", ms=3, label="alarm")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_title(r.seq.name, fontsize=9)
+        ax.set_xlabel("frame (order)")
+    axes_list[0].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    rep.plot("collision_sequences.png", fig)
+    fig, ax = new_figure(4.5, 4.5)
+    fpr, tpr = roc_curve(score, labels)
+    ax.plot(fpr, tpr, label=f"centre threat, AUC {overall['auc']:.3f}")
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8)
+    ax.set_xlabel("false positive rate")
+    ax.set_ylabel("true positive rate")
+    ax.legend(loc="lower right")
+    ax.set_title("ROC, all frames")
+    rep.plot("collision_roc.png", fig)
+    return rep

@@ -1,0 +1,194 @@
+"""Helpers shared by the evaluations: dataset layout checks, image reading, and report writing.
+
+Every evaluation writes ``DIR/<name>.json`` (an object with ``overall`` holding the headline
+metrics, plus whatever detail the evaluation has), ``DIR/<name>.md`` (the same tables for people)
+and its plots (matplotlib, Agg backend, PNG).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from looming.errors import LoomingError
+
+
+class DatasetError(LoomingError):
+    """A dataset folder does not have the layout an evaluation expects."""
+
+
+def require_dir(path: str | Path, what: str) -> Path:
+    """``path`` as a :class:`Path`, or :class:`DatasetError` when it is not a folder."""
+    p = Path(path)
+    if not p.is_dir():
+        raise DatasetError(f"{what} folder not found: {p}")
+    return p
+
+
+def require_file(folder: Path, name: str, layout: str) -> Path:
+    """``folder / name``, or :class:`DatasetError` naming the missing file and the layout."""
+    p = folder / name
+    if not p.is_file():
+        raise DatasetError(f"{p} is missing: a {layout} folder needs {name}")
+    return p
+
+
+def read_grey(path: Path) -> np.ndarray:
+    """``(H, W) uint8`` grey image, or :class:`DatasetError` when it cannot be decoded."""
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise DatasetError(f"cannot read the image {path}")
+    return img
+
+
+def read_bgr(path: Path) -> np.ndarray:
+    """``(H, W, 3) uint8`` BGR image, or :class:`DatasetError` when it cannot be decoded."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DatasetError(f"cannot read the image {path}")
+    return img
+
+
+_NUM = re.compile(r"(\d+)")
+
+
+def numbered(folder: Path, pattern: str) -> list[tuple[int, Path]]:
+    """Files matching the glob ``pattern`` with the (last) number in their name, in numeric order."""
+    out = []
+    for p in folder.glob(pattern):
+        nums = _NUM.findall(p.stem)
+        if nums:
+            out.append((int(nums[-1]), p))
+    out.sort(key=lambda item: item[0])
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# reports
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to ``None``."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return round(v, 6) if math.isfinite(v) else None
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def fmt(value: Any, digits: int = 3) -> str:
+    """A table cell: floats with ``digits`` decimals, ``-`` for missing or non-finite numbers."""
+    if value is None:
+        return "-"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.{digits}f}" if math.isfinite(value) else "-"
+    return str(value)
+
+
+def table(headers: Sequence[str], rows: Sequence[Sequence[Any]], digits: int = 3) -> str:
+    """A Markdown table (also readable as plain text in a terminal)."""
+    cells = [[fmt(v, digits) for v in row] for row in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
+              for i, h in enumerate(headers)]
+    line = "| " + " | ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True)) + " |"
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    body = ["| " + " | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) + " |"
+            for r in cells]
+    return "\n".join([line, sep, *body])
+
+
+class Report:
+    """What one evaluation found: a JSON object with ``overall``, Markdown sections and plots.
+
+    Args:
+        name: the evaluation's name (``foreground``, ``tracking``, ...), the files' stem.
+        title: the Markdown heading.
+    """
+
+    def __init__(self, name: str, title: str) -> None:
+        self.name = name
+        self.title = title
+        self.data: dict[str, Any] = {"evaluation": name, "overall": {}}
+        self.sections: list[tuple[str, str]] = []
+        self.plots: list[tuple[str, Any]] = []
+
+    @property
+    def overall(self) -> dict[str, Any]:
+        return self.data["overall"]
+
+    def section(self, heading: str, text: str) -> None:
+        """A Markdown section (a table, or a paragraph) of the report."""
+        self.sections.append((heading, text))
+
+    def plot(self, filename: str, figure: Any) -> None:
+        """A matplotlib figure to save as ``DIR/filename``."""
+        self.plots.append((filename, figure))
+
+    def markdown(self) -> str:
+        parts = [f"# {self.title}", ""]
+        for heading, text in self.sections:
+            parts += [f"## {heading}", "", text, ""]
+        for filename, _ in self.plots:
+            parts += [f"![{filename}]({filename})", ""]
+        return "\n".join(parts)
+
+    def text(self) -> str:
+        """The sections as plain text, for the terminal."""
+        return "\n\n".join(f"{heading}\n{text}" for heading, text in self.sections)
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write ``<name>.json``, ``<name>.md`` and the plots into ``out_dir``; return the paths."""
+        out = Path(out_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise LoomingError(f"cannot create the output folder {out}: {exc.strerror}") from None
+        written = []
+        jpath = out / f"{self.name}.json"
+        jpath.write_text(json.dumps(_clean(self.data), indent=2) + "\n", encoding="utf-8")
+        written.append(jpath)
+        mpath = out / f"{self.name}.md"
+        mpath.write_text(self.markdown(), encoding="utf-8")
+        written.append(mpath)
+        import matplotlib.pyplot as plt
+
+        for filename, fig in self.plots:
+            p = out / filename
+            fig.savefig(p, dpi=110, bbox_inches="tight")
+            plt.close(fig)
+            written.append(p)
+        return written
+
+
+def new_figure(width_in: float = 6.0, height_in: float = 4.0, rows: int = 0):  # type: ignore[no-untyped-def]
+    """A matplotlib figure and its axes on the Agg backend (no display needed): one axes, or a
+    list of ``rows`` stacked axes when ``rows`` is given."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    if rows:
+        fig, axes = plt.subplots(rows, 1, figsize=(width_in, height_in), squeeze=False)
+        return fig, [a[0] for a in axes]
+    return plt.subplots(figsize=(width_in, height_in))
