@@ -58,6 +58,17 @@ class ForegroundConfig:
     history: int = param(200, "frames of history of the background model (OpenCV default)",
                          unit="frames", lo=1, hi=100000)
     mixtures: int = param(5, "Gaussians per pixel (OpenCV default for MOG)", lo=1, hi=10)
+    noise_sigma: float = param(
+        8.0, "MOG: initial standard deviation of a new Gaussian in grey levels (OpenCV uses 15); "
+        "8 finds the approaching bottle of the looming-bottle clip at frame 56 instead of 102",
+        unit="grey levels", lo=0.5, hi=100.0,
+    )
+    var_threshold: float = param(16.0, "MOG2: squared Mahalanobis distance to the background "
+                                 "(OpenCV default)", lo=1.0, hi=1000.0)
+    close_px: int = param(
+        9, "close gaps in the raw mask with an ellipse of this side before the contour filter "
+        "(thesis Alg. 1 fills gaps; 0 = off)", unit="px", lo=0, hi=101,
+    )
     roi: list[float] = param(
         [0.0, 0.0, 1.0, 1.0],
         "region of interest [x, y, w, h] as fractions of the frame (thesis Alg. 1)",
@@ -112,6 +123,11 @@ class TrackingConfig:
     window_px: int = param(21, "LK window side (OpenCV default)", unit="px", lo=3, hi=101)
     max_iterations: int = param(30, "LK iterations per level", lo=1, hi=200)
     epsilon: float = param(0.01, "LK convergence threshold", unit="px", lo=1e-6, hi=1.0)
+    persist: bool = param(
+        True, "keep tracking points after they leave the foreground mask (the thesis tracks "
+        "objects found in the foreground irrespective of their motion, 6); off = re-detect "
+        "every frame",
+    )
     fb_max_px: float = param(
         1.0, "forward-backward check: drop points that do not return within this distance",
         unit="px", lo=0.0, hi=100.0,
@@ -142,6 +158,15 @@ class ProximityConfig:
     """Multi-scale template matching for approaching obstacles (thesis 4.5, Algorithm 3)."""
 
     enabled: bool = param(True, "estimate expansion by multi-scale template matching")
+    method: str = param(
+        "fused", "template: Algorithm 3 only (thesis); tracks: growth of the obstacle's tracked "
+        "point constellation over the baseline; fused: tracks when enough points were tracked "
+        "over the baseline, else the template", choices=("template", "tracks", "fused"),
+    )
+    min_track_pairs: int = param(6, "tracks: point pairs needed for a constellation scale",
+                                 lo=1, hi=100000)
+    min_pair_px: float = param(8.0, "tracks: ignore point pairs closer than this at the baseline",
+                               unit="px", lo=1.0, hi=1000.0)
     scale_min: float = param(1.1, "smallest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     scale_max: float = param(1.9, "largest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     n_scales: int = param(9, "number of scales from scale_min to scale_max (thesis: 9)",

@@ -17,12 +17,13 @@ class Features(Stage):
     def __init__(self, cfg: FeaturesConfig) -> None:
         self.cfg = cfg
 
-    def process(self, grey: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    def process(self, grey: np.ndarray, mask: np.ndarray | None = None,
+                max_corners: int | None = None) -> np.ndarray:
         if mask is not None and not mask.any():
             return np.empty((0, 2), np.float32)
         corners = cv2.goodFeaturesToTrack(
             grey,
-            maxCorners=self.cfg.max_corners,
+            maxCorners=self.cfg.max_corners if max_corners is None else max_corners,
             qualityLevel=self.cfg.quality_level,
             minDistance=self.cfg.min_distance_px,
             mask=mask,

@@ -24,11 +24,15 @@ def _make_mog(cfg: ForegroundConfig) -> cv2.BackgroundSubtractor:
             "foreground.method = mog needs cv2.bgsegm from opencv-contrib-python-headless; "
             "uninstall opencv-python and reinstall opencv-contrib-python-headless"
         )
-    return cv2.bgsegm.createBackgroundSubtractorMOG(history=cfg.history, nmixtures=cfg.mixtures)
+    return cv2.bgsegm.createBackgroundSubtractorMOG(
+        history=cfg.history, nmixtures=cfg.mixtures, backgroundRatio=0.7,
+        noiseSigma=cfg.noise_sigma,
+    )
 
 
 def _make_mog2(cfg: ForegroundConfig) -> cv2.BackgroundSubtractor:
-    sub = cv2.createBackgroundSubtractorMOG2(history=cfg.history, detectShadows=False)
+    sub = cv2.createBackgroundSubtractorMOG2(history=cfg.history, varThreshold=cfg.var_threshold,
+                                             detectShadows=False)
     sub.setNMixtures(cfg.mixtures)
     return sub
 
@@ -97,6 +101,10 @@ class Foreground(Stage):
         self._model = None
         self.raw = None
 
+    def _kernel(self) -> np.ndarray:
+        k = self.cfg.close_px
+        return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+
     def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
         cfg = self.cfg
         if self._model is None:
@@ -111,8 +119,12 @@ class Foreground(Stage):
         else:
             raw = self._model.apply(region, learningRate=cfg.learning_rate)
         raw = np.where(raw > 127, 255, 0).astype(np.uint8)  # MOG2 shadows (127) count as background
+        if filter_contours_ and cfg.close_px > 1:
+            raw_closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, self._kernel())
+        else:
+            raw_closed = raw
         if filter_contours_:
-            region_mask = filter_contours(raw, cfg.min_contour_area * w * h, cfg.fill)
+            region_mask = filter_contours(raw_closed, cfg.min_contour_area * w * h, cfg.fill)
         else:
             region_mask = raw
         full = np.zeros(grey.shape[:2], np.uint8)

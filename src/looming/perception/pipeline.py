@@ -24,7 +24,7 @@ from looming.perception.depth import Depth
 from looming.perception.features import Features
 from looming.perception.foreground import Foreground, roi_rect
 from looming.perception.grouping import bbox_of, group_points
-from looming.perception.proximity import Proximity
+from looming.perception.proximity import Proximity, TrackHistory, constellation_scale
 from looming.perception.tracking import Tracking
 from looming.types import Cluster, FrameResult, Obstacle, Threat
 
@@ -72,6 +72,9 @@ class Pipeline:
         self._roi_mask: np.ndarray | None = None
         self._prev_grey: np.ndarray | None = None
         self._prev_points = np.empty((0, 2), np.float32)
+        self._prev_ids = np.empty(0, np.int64)
+        self._next_id = 0
+        self.history = TrackHistory(cfg.proximity.baseline_s)
         self._prev_t: float | None = None
         self._count = 0
 
@@ -83,6 +86,8 @@ class Pipeline:
         self._shape = None
         self._prev_grey = None
         self._prev_points = np.empty((0, 2), np.float32)
+        self._prev_ids = np.empty(0, np.int64)
+        self.history.reset()
         self._prev_t = None
 
     def _reset_for(self, grey: np.ndarray, t_s: float) -> bool:
@@ -132,9 +137,11 @@ class Pipeline:
         # 2. track the previous frame's (clustered) features into this frame
         prev_pts = np.empty((0, 2), np.float32)
         pts = np.empty((0, 2), np.float32)
+        ids = np.empty(0, np.int64)
         if self._prev_grey is not None and self._prev_points.shape[0] > 0:
             ok, nxt = self.tracking.process(self._prev_grey, grey, self._prev_points)
-            prev_pts, pts = self._prev_points[ok], nxt[ok]
+            prev_pts, pts, ids = self._prev_points[ok], nxt[ok], self._prev_ids[ok]
+        self.history.push(t_s, ids, pts)
         t2 = time.perf_counter()
         timings["tracking"] = (t2 - t1) * 1e3
 
@@ -149,21 +156,26 @@ class Pipeline:
 
         # 4-5. features for the next frame, inside the mask, then Algorithm 2
         feat_mask = mask if mask is not None else self._roi_mask
-        feats = self.features.process(grey, feat_mask)
+        if cfg.tracking.persist and pts.shape[0] > 0:
+            feats = self._replenish(grey, feat_mask, pts)
+            feat_ids = np.concatenate([ids, self._new_ids(feats.shape[0] - pts.shape[0])])
+        else:
+            feats = self.features.process(grey, feat_mask)
+            feat_ids = self._new_ids(feats.shape[0])
         t4 = time.perf_counter()
         timings["features"] = (t4 - t3) * 1e3
         clusters: tuple[Cluster, ...] = ()
         if cfg.clustering.enabled:
             kept, clusters = self.clustering.process(feats)
-            next_points = feats[kept]
+            next_points, next_ids = feats[kept], feat_ids[kept]
         else:
-            next_points = feats
+            next_points, next_ids = feats, feat_ids
         t5 = time.perf_counter()
         timings["clustering"] = (t5 - t4) * 1e3
 
         # 6. obstacles from the tracked points, and their expansion
         self.proximity.push(grey, t_s)
-        obstacles = self._obstacles(pts, prev_pts, near, grey.shape, dt)
+        obstacles = self._obstacles(pts, prev_pts, ids, near, grey.shape, dt, t_s)
         t6 = time.perf_counter()
         timings["proximity"] = (t6 - t5) * 1e3
 
@@ -176,6 +188,7 @@ class Pipeline:
 
         self._prev_grey = grey
         self._prev_points = next_points
+        self._prev_ids = next_ids
         self._prev_t = t_s
         return FrameResult(
             frame=index, t_s=t_s, mask=mask, points=pts, prev_points=prev_pts, near=near,
@@ -183,13 +196,34 @@ class Pipeline:
             control=control, timings_ms=timings, reset=reset,
         )
 
-    def _obstacles(self, pts: np.ndarray, prev_pts: np.ndarray, near: np.ndarray,
-                   shape: tuple[int, ...], dt: float) -> list[Obstacle]:
+    def _new_ids(self, n: int) -> np.ndarray:
+        out = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
+        self._next_id += n
+        return out
+
+    def _replenish(self, grey: np.ndarray, mask: np.ndarray | None, pts: np.ndarray) -> np.ndarray:
+        """The tracked points plus new corners away from them, up to the corner budget."""
+        budget = self.config.features.max_corners - pts.shape[0]
+        if budget <= 0:
+            return pts[: self.config.features.max_corners]
+        free = (np.full(grey.shape[:2], 255, np.uint8) if mask is None else mask.copy())
+        r = max(1, int(round(self.config.features.min_distance_px)))
+        for x, y in pts.astype(np.int32):
+            cv2.circle(free, (int(x), int(y)), r, 0, -1)
+        new = self.features.process(grey, free, max_corners=budget)
+        return np.concatenate([pts, new]) if new.shape[0] else pts
+
+    def _obstacles(self, pts: np.ndarray, prev_pts: np.ndarray, ids: np.ndarray,
+                   near: np.ndarray, shape: tuple[int, ...], dt: float,
+                   t_s: float) -> list[Obstacle]:
         cfg = self.config
         d = cfg.decision
+        pc = cfg.proximity
         groups = group_points(pts, shape, d.group_px, d.min_obstacle_points)
-        groups = groups[: cfg.proximity.max_obstacles]
-        base = self.proximity.baseline() if cfg.proximity.enabled else None
+        groups = groups[: pc.max_obstacles]
+        use_prox = pc.enabled and dt > 0
+        base_frame = self.proximity.baseline() if use_prox and pc.method != "tracks" else None
+        base_tracks = self.history.baseline(t_s) if use_prox and pc.method != "template" else None
         out: list[Obstacle] = []
         for idx in groups:
             p = pts[idx]
@@ -200,22 +234,28 @@ class Pipeline:
             scale = score = float("nan")
             ttc = float("inf")
             approaching = False
-            if base is not None and dt > 0:
+            done = False
+            if base_tracks is not None:
+                tb, ids_b, pts_b = base_tracks
+                _, ig, ib = np.intersect1d(ids[idx], ids_b, assume_unique=True,
+                                           return_indices=True)
+                s_tr, n_pairs = constellation_scale(pts_b[ib], p[ig], pc.min_pair_px)
+                if n_pairs >= pc.min_track_pairs and np.isfinite(s_tr):
+                    scale, done = s_tr, True
+                    ttc = (t_s - tb) / (s_tr - 1.0) if s_tr > 1.0 + 1e-6 else float("inf")
+                    approaching = scale >= pc.s_theta
+            if not done and base_frame is not None:
                 # expected displacement since the baseline frame, from this frame's flow
                 flow = (p - prev_pts[idx]).mean(axis=0)
-                steps = (self._prev_t - base[0]) / dt + 1.0 if self._prev_t is not None else 1.0
+                steps = (t_s - base_frame[0]) / dt
                 match = self.proximity.process(box, (float(flow[0] * steps), float(flow[1] * steps)))
                 scale, score, ttc = match.scale, match.score, match.ttc_s
-                approaching = bool(
-                    np.isfinite(scale)
-                    and scale >= cfg.proximity.s_theta
-                    and score >= cfg.proximity.min_score
-                )
-                if not approaching:
-                    ttc = float("inf")
+                approaching = bool(np.isfinite(scale) and scale >= pc.s_theta
+                                   and score >= pc.min_score)
+            if not approaching:
+                ttc = float("inf")
             threat = obstacle_threat(n_near, near_fraction, is_near, approaching, ttc, d,
-                                     use_flow=cfg.depth.enabled,
-                                     use_expansion=cfg.proximity.enabled)
+                                     use_flow=cfg.depth.enabled, use_expansion=pc.enabled)
             c = p.mean(axis=0)
             out.append(Obstacle(
                 bbox_px=box, centre_px=(float(c[0]), float(c[1])), n_points=len(idx),

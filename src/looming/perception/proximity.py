@@ -177,3 +177,56 @@ class Proximity(Stage):
         scale = refine(self.scales, scores, best)
         ttc = dt / (scale - 1.0) if scale > 1.0 + 1e-6 else math.inf
         return ScaleMatch(scale, float(scores[best]), dt, ttc)
+
+
+def constellation_scale(then: np.ndarray, now: np.ndarray, min_pair_px: float,
+                        max_pairs: int = 2000) -> tuple[float, int]:
+    """Growth of a set of tracked points between two times: the median ratio of the distances
+    between pairs of points now and then.
+
+    Args:
+        then: ``(K, 2) float32`` positions at the baseline time, px.
+        now: ``(K, 2) float32`` the same points now, px.
+        min_pair_px: pairs closer than this at the baseline are ignored (noisy ratio).
+        max_pairs: at most this many pairs are used (evenly sampled).
+
+    Returns:
+        ``(scale, n_pairs)``; scale is ``nan`` when no pair qualifies.
+    """
+    k = then.shape[0]
+    if k < 2:
+        return float("nan"), 0
+    i, j = np.triu_indices(k, 1)
+    if i.size > max_pairs:
+        sel = np.linspace(0, i.size - 1, max_pairs).astype(np.int64)
+        i, j = i[sel], j[sel]
+    d_then = np.hypot(*(then[i] - then[j]).T)
+    ok = d_then >= min_pair_px
+    if not ok.any():
+        return float("nan"), 0
+    d_now = np.hypot(*(now[i[ok]] - now[j[ok]]).T)
+    return float(np.median(d_now / d_then[ok])), int(ok.sum())
+
+
+class TrackHistory:
+    """Positions of tracked points by id over the last ``horizon_s`` seconds."""
+
+    def __init__(self, horizon_s: float) -> None:
+        self.horizon_s = horizon_s
+        self._frames: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+
+    def reset(self) -> None:
+        self._frames.clear()
+
+    def push(self, t_s: float, ids: np.ndarray, points: np.ndarray) -> None:
+        self._frames.append((t_s, ids, points))
+        while len(self._frames) > 2 and self._frames[1][0] <= t_s - self.horizon_s - 1e-9:
+            self._frames.popleft()
+
+    def baseline(self, t_s: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """The stored frame closest to ``horizon_s`` before ``t_s`` (not ``t_s`` itself)."""
+        older = [f for f in self._frames if f[0] < t_s - 1e-9]
+        if not older:
+            return None
+        target = t_s - self.horizon_s
+        return min(older, key=lambda f: abs(f[0] - target))

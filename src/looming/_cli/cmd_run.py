@@ -1,0 +1,63 @@
+"""``looming run SOURCE``: the pipeline on a video file, an image folder, a camera or a bag."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from looming._cli.common import add_config_options, config_from_args
+
+ORDER = 10
+HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) or ROS bag"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("source", help="video file, image folder, cam:N, or .bag/.mcap/ROS 2 bag folder")
+    add_config_options(p)
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out)")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
+    p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
+    p.add_argument("--topic", default=None, help="image topic, for bags")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from looming import runner
+    from looming.errors import LoomingError
+    from looming.perception.pipeline import Pipeline
+    from looming.sources.files import open_source
+
+    if args.max_frames is not None and args.max_frames < 1:
+        raise LoomingError("--max-frames must be at least 1")
+    cfg, mode = config_from_args(args)
+    pipeline = Pipeline(cfg, mode)
+    source = open_source(args.source, topic=args.topic)
+    total = source.length
+    if args.max_frames is not None and total is not None:
+        total = min(total, args.max_frames)
+    bar = tqdm(total=total, unit="frame", desc=source.name, file=sys.stderr,
+               disable=args.no_progress or source.live or None)
+
+    def tick(frame, result) -> None:  # type: ignore[no-untyped-def]
+        bar.update(1)
+        bar.set_postfix_str(result.control.command.value, refresh=False)
+
+    try:
+        summary = runner.run(pipeline, source, args.out, video=not args.no_video,
+                             max_frames=args.max_frames, on_frame=tick)
+    finally:
+        bar.close()
+    print(f"{summary['processed']} frames ({summary['skipped_frames']} skipped), "
+          f"{summary['fps']} fps median; commands {summary['commands']}")
+    fa = summary["first_approaching"]
+    if fa:
+        print(f"first approaching obstacle: frame {fa['frame']} (t={fa['t_s']} s), "
+              f"time to contact {fa['ttc_s']} s, at x={fa['centre'][0]} px")
+    av = summary["first_avoid"]
+    if av:
+        print(f"first avoidance command: {av['command']} at frame {av['frame']} (t={av['t_s']} s)")
+    print(f"wrote {args.out}/frames.jsonl, {args.out}/summary.json"
+          + ("" if args.no_video else f", {args.out}/annotated.mp4"))
+    return 0

@@ -1,0 +1,173 @@
+"""Run the pipeline over a source and write ``frames.jsonl``, ``annotated.mp4`` and
+``summary.json`` (what ``looming run`` does, as a library call)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from looming.errors import LoomingError
+from looming.perception.pipeline import Pipeline
+from looming.sources.base import Frame, Source
+from looming.types import Command, FrameResult
+
+log = logging.getLogger(__name__)
+
+
+class VideoWriter:
+    """An MP4 writer that opens on the first frame and reopens nothing: frames of another size
+    are resized to the first one's."""
+
+    def __init__(self, path: Path, fps: float) -> None:
+        self.path = path
+        self.fps = fps if fps and fps > 0 else 15.0
+        self._writer: cv2.VideoWriter | None = None
+        self._size: tuple[int, int] | None = None
+        self.frames = 0
+
+    def write(self, image: np.ndarray) -> None:
+        if image.ndim == 2:
+            image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+        if self._writer is None:
+            h, w = image.shape[:2]
+            self._size = (w - w % 2, h - h % 2)
+            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
+                                           self.fps, self._size)
+            if not self._writer.isOpened():
+                raise LoomingError(f"cannot write video {self.path}")
+        if (image.shape[1], image.shape[0]) != self._size:
+            image = cv2.resize(image, self._size)
+        self._writer.write(image)
+        self.frames += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+
+def percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+@dataclass
+class RunStats:
+    """Counts and timings gathered over a run (``summary.json``)."""
+
+    source: str = ""
+    mode: str = ""
+    frames: int = 0
+    processed: int = 0
+    skipped: int = 0
+    resets: int = 0
+    commands: Counter[str] = field(default_factory=Counter)
+    timings: dict[str, list[float]] = field(default_factory=dict)
+    wall_s: float = 0.0
+    first_approaching: dict[str, Any] | None = None
+    first_avoid: dict[str, Any] | None = None
+
+    def add(self, result: FrameResult) -> None:
+        self.processed += 1
+        self.resets += int(result.reset and self.processed > 1)
+        self.commands[result.control.command.value] += 1
+        for k, v in result.timings_ms.items():
+            self.timings.setdefault(k, []).append(v)
+        if self.first_approaching is None:
+            app = [o for o in result.obstacles if o.approaching]
+            if app:
+                best = min(app, key=lambda o: o.ttc_s)
+                self.first_approaching = {"frame": result.frame, "t_s": round(result.t_s, 3),
+                                          "ttc_s": round(best.ttc_s, 3) if math.isfinite(best.ttc_s) else None,
+                                          "scale": round(best.scale, 3),
+                                          "centre": [round(c, 1) for c in best.centre_px]}
+        if self.first_avoid is None and result.control.command is not Command.FORWARD:
+            self.first_avoid = {"frame": result.frame, "t_s": round(result.t_s, 3),
+                                "command": result.control.command.value,
+                                "threat": result.threat.as_dict()}
+
+    def to_json(self) -> dict[str, Any]:
+        total = self.timings.get("total", [])
+        return {
+            "source": self.source,
+            "mode": self.mode,
+            "frames": self.frames,
+            "processed": self.processed,
+            "skipped_frames": self.skipped,
+            "resets": self.resets,
+            "commands": dict(self.commands),
+            "timings_ms": {k: {"median": round(percentile(v, 50), 3), "p99": round(percentile(v, 99), 3)}
+                           for k, v in self.timings.items()},
+            "fps": round(1000.0 / percentile(total, 50), 1) if total else None,
+            "wall_s": round(self.wall_s, 3),
+            "first_approaching": self.first_approaching,
+            "first_avoid": self.first_avoid,
+        }
+
+
+def iterate(pipeline: Pipeline, source: Source, max_frames: int | None = None,
+            stats: RunStats | None = None) -> Iterator[tuple[Frame, FrameResult]]:
+    """Yield ``(frame, result)`` for every readable frame; corrupt frames are skipped and
+    counted in ``stats.skipped``."""
+    n = 0
+    for frame in source.frames():
+        if max_frames is not None and n >= max_frames:
+            break
+        n += 1
+        if stats is not None:
+            stats.frames += 1
+        if frame.image is None or frame.image.size == 0:
+            log.warning("frame %d could not be decoded: skipped", frame.index)
+            if stats is not None:
+                stats.skipped += 1
+            continue
+        result = pipeline.process(frame.image, frame.t_s, frame.index)
+        if stats is not None:
+            stats.add(result)
+        yield frame, result
+
+
+def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = True,
+        max_frames: int | None = None,
+        on_frame: Callable[[Frame, FrameResult], None] | None = None) -> dict[str, Any]:
+    """Run ``pipeline`` on ``source`` and write the outputs into ``out_dir``.
+
+    Returns the summary (also written as ``summary.json``).
+    """
+    from looming.viz.overlay import draw
+
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LoomingError(f"cannot create output folder {out}: {exc.strerror}") from None
+    stats = RunStats(source=source.name, mode=pipeline.mode.value)
+    t0 = time.perf_counter()
+    with ExitStack() as stack:
+        jsonl = stack.enter_context((out / "frames.jsonl").open("w", encoding="utf-8"))
+        writer = VideoWriter(out / "annotated.mp4", source.fps or 15.0) if video else None
+        if writer is not None:
+            stack.callback(writer.close)
+        stack.callback(source.close)
+        for frame, result in iterate(pipeline, source, max_frames, stats):
+            jsonl.write(json.dumps(result.to_json()) + "\n")
+            if writer is not None:
+                writer.write(draw(frame.image, result, pipeline.config.decision.centre_width))
+            if on_frame is not None:
+                on_frame(frame, result)
+    stats.wall_s = time.perf_counter() - t0
+    summary = stats.to_json()
+    if stats.processed == 0:
+        raise LoomingError(f"{source.name}: no frame could be read")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
