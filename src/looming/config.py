@@ -370,7 +370,7 @@ def _check_value(key: str, value: Any, typ: Any, meta: Any) -> None:
     lo, hi = meta.get("lo"), meta.get("hi")
     for v in items:
         if (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise ConfigError(f"{key} must lie in [{lo}, {hi}], got {v!r}")
+            raise ConfigError(f"{key} must lie in [{lo:g}, {hi:g}], got {v!r}")
 
 
 def _coerce(key: str, value: Any, typ: Any) -> Any:

@@ -4,14 +4,12 @@ frame, a change of frame size, or a gap in the stream)."""
 
 from __future__ import annotations
 
-import abc
 
-
-class Stage(abc.ABC):
+class Stage:
     """One step of the pipeline."""
 
     #: the name used in ``timings_ms`` and logs.
     name: str = "stage"
 
-    def reset(self) -> None:  # noqa: B027 - optional hook
+    def reset(self) -> None:
         """Forget all state carried between frames."""

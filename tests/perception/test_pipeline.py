@@ -1,0 +1,93 @@
+import numpy as np
+import pytest
+
+from looming import Command, Config, Pipeline
+from looming.config import Mode
+from looming.synthetic import ApproachScene
+
+
+def _run(scene, mode="proposed", grey=False):
+    pipe = Pipeline(mode=mode)
+    results = []
+    for img, t in scene.frames():
+        results.append(pipe.process(img[:, :, 0] if grey else img, t))
+    return results
+
+
+@pytest.mark.parametrize("cx,sector", [(0.2, "left"), (0.5, "centre"), (0.8, "right")],
+                         ids=["left", "centre", "right"])
+def test_expanding_object_is_found_approaching_in_its_sector(cx, sector):
+    scene = ApproachScene(centre_x=cx, z0_m=5.0)
+    last = _run(scene)[-1]
+    approaching = [o for o in last.obstacles if o.approaching]
+    assert approaching, "the object must be reported approaching"
+    ob = max(approaching, key=lambda o: o.threat)
+    assert abs(ob.centre_px[0] - cx * scene.width) < 20
+    threats = last.threat.as_dict()
+    assert max(threats, key=threats.get) == sector
+    # time to contact within 30% of the truth (Z / v)
+    true_ttc = scene.distance_m(last.t_s) / scene.speed_mps
+    assert ob.ttc_s == pytest.approx(true_ttc, rel=0.3)
+
+
+def test_object_on_the_flight_axis_makes_the_drone_turn():
+    results = _run(ApproachScene(centre_x=0.5, z0_m=5.0))
+    assert results[-1].command in (Command.LEFT, Command.RIGHT)
+    assert results[0].command is Command.FORWARD
+    assert results[-1].velocity.vy_mps != 0
+
+
+@pytest.mark.parametrize("mode", [m.value for m in Mode])
+def test_static_scene_gives_no_threat_in_any_mode(mode):
+    for r in _run(ApproachScene(static=True), mode=mode):
+        assert r.threat.max == 0.0
+        assert r.command is Command.FORWARD
+
+
+@pytest.mark.parametrize("mode", [m.value for m in Mode])
+def test_every_mode_runs_and_reports_its_stages(mode):
+    results = _run(ApproachScene(n_frames=8), mode=mode)
+    assert set(results[-1].timings_ms) >= {"foreground", "tracking", "depth", "features",
+                                           "clustering", "proximity", "decision", "total"}
+    assert (results[-1].mask is None) == (mode == "no-foreground")
+
+
+def test_grey_input_gives_the_same_decisions_as_colour():
+    scene = ApproachScene(centre_x=0.5, z0_m=5.0)
+    a = [r.command for r in _run(scene)]
+    b = [r.command for r in _run(scene, grey=True)]
+    assert a == b
+
+
+def test_a_change_of_frame_size_resets_the_stages():
+    pipe = Pipeline()
+    rng = np.random.default_rng(0)
+    r0 = pipe.process(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), 0.0)
+    r1 = pipe.process(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), 0.1)
+    r2 = pipe.process(rng.integers(0, 255, (240, 320, 3), dtype=np.uint8), 0.2)
+    assert r0.reset and not r1.reset and r2.reset
+    assert r2.n_tracked == 0 and r2.mask.shape == (240, 320)
+
+
+def test_clustering_switch_keeps_more_points():
+    cfg_off = Config()
+    cfg_off.clustering.enabled = False
+    scene = ApproachScene(z0_m=5.0, n_frames=20)
+    on = Pipeline()
+    off = Pipeline(cfg_off)
+    for img, t in scene.frames():
+        a, b = on.process(img, t), off.process(img, t)
+    assert b.n_tracked >= a.n_tracked
+    assert a.clusters and not b.clusters
+
+
+def test_frame_record_has_the_documented_fields():
+    rec = _run(ApproachScene(z0_m=5.0))[-1].to_json()
+    for key in ("frame", "t_s", "command", "velocity", "threat", "obstacles", "n_features",
+                "n_tracked", "timings_ms"):
+        assert key in rec
+    assert set(rec["threat"]) == {"left", "centre", "right"}
+    assert len(rec["velocity"]) == 4
+    ob = rec["obstacles"][0]
+    for key in ("bbox", "centre", "scale", "ttc_s", "near", "n_points"):
+        assert key in ob

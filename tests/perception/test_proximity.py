@@ -1,0 +1,85 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from looming.config import ProximityConfig
+from looming.perception.proximity import Proximity, constellation_scale, refine, scales_of
+from looming.synthetic import texture
+
+
+def _zoom(img, s, c):
+    m = np.float32([[s, 0, c[0] * (1 - s)], [0, s, c[1] * (1 - s)]])
+    return cv2.warpAffine(img, m, (img.shape[1], img.shape[0]), borderMode=cv2.BORDER_REFLECT)
+
+
+def test_thesis_scales_are_1_1_to_1_9_in_nine_sizes_plus_unit():
+    s = scales_of(ProximityConfig())
+    np.testing.assert_allclose(s, [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9])
+    s = scales_of(ProximityConfig(include_unit_scale=False))
+    assert len(s) == 9 and s[0] == pytest.approx(1.1)
+
+
+@pytest.mark.parametrize("true_scale", [1.0, 1.1, 1.3, 1.6])
+@pytest.mark.parametrize("centre", [(160, 120), (90, 80)], ids=["on-axis", "off-axis"])
+def test_template_matching_finds_the_growth_and_time_to_contact(true_scale, centre):
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
+    grown = _zoom(base, true_scale, (160, 120))
+    prox = Proximity(ProximityConfig(baseline_s=0.5))
+    prox.push(base, 0.0)
+    prox.push(grown, 0.5)
+    bx, by = centre
+    box = (bx - 30, by - 30, 60, 60)
+    shift = (bx - (160 + (bx - 160) / true_scale), by - (120 + (by - 120) / true_scale))
+    m = prox.process(box, shift)
+    assert m.scale == pytest.approx(true_scale, abs=0.03)
+    assert m.score > 0.8
+    if true_scale > 1:
+        assert m.ttc_s == pytest.approx(0.5 / (true_scale - 1), rel=0.3)
+    else:
+        assert math.isinf(m.ttc_s)
+
+
+def test_no_baseline_frame_means_no_match():
+    prox = Proximity(ProximityConfig())
+    prox.push(np.zeros((100, 100), np.uint8), 0.0)
+    assert math.isnan(prox.process((10, 10, 30, 30)).scale)
+
+
+def test_flat_window_is_not_matched():
+    prox = Proximity(ProximityConfig())
+    flat = np.full((100, 100), 90, np.uint8)
+    prox.push(flat, 0.0)
+    prox.push(flat, 0.3)
+    assert math.isnan(prox.process((20, 20, 40, 40)).scale)
+
+
+def test_baseline_is_the_frame_closest_to_baseline_s_ago():
+    prox = Proximity(ProximityConfig(baseline_s=0.3))
+    for i in range(20):
+        prox.push(np.full((10, 10), i, np.uint8), i / 15)
+    t, img = prox.baseline()
+    assert t == pytest.approx(14 / 15)  # 19/15 - 0.3 = 0.967 -> frame 14 (0.933) or 15 (1.0)
+    assert len(prox._history) <= 7       # memory stays bounded
+
+
+def test_constellation_scale_is_exact_for_scaled_points():
+    rng = np.random.default_rng(1)
+    then = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    now = (then - 50) * 1.25 + [60, 40]
+    s, n = constellation_scale(then, now.astype(np.float32), min_pair_px=5)
+    assert s == pytest.approx(1.25, abs=1e-4) and n > 300
+
+
+def test_constellation_scale_ignores_close_pairs_and_handles_too_few_points():
+    assert math.isnan(constellation_scale(np.zeros((1, 2)), np.zeros((1, 2)), 5)[0])
+    pts = np.array([[0, 0], [1, 0]], np.float32)
+    assert constellation_scale(pts, pts * 3, min_pair_px=5)[1] == 0
+
+
+def test_refine_interpolates_between_samples():
+    scales = np.array([1.0, 1.1, 1.2])
+    assert refine(scales, np.array([0.5, 0.9, 0.9]), 1) == pytest.approx(1.15)
+    assert refine(scales, np.array([0.5, 0.9, 0.5]), 1) == pytest.approx(1.1)
+    assert refine(scales, np.array([0.9, 0.5, 0.4]), 0) == 1.0
