@@ -12,7 +12,8 @@ HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) 
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("source", help="video file, image folder, cam:N, or .bag/.mcap/ROS 2 bag folder")
+    p.add_argument("source", help="video file, image folder, cam:N, .bag/.mcap/ROS 2 bag folder, "
+                   "or synthetic (a generated approach clip)")
     add_config_options(p)
     p.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")

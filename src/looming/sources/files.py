@@ -199,8 +199,14 @@ class LatestFrame:
 
 
 def open_source(spec: str, **kwargs: object) -> Source:
-    """Open a source from a command-line string: a video file, an image folder, ``cam:N``, or a
-    ROS bag / MCAP file (``topic=`` keyword)."""
+    """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a ROS
+    bag / MCAP file (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
+    camera, made in code)."""
+    if spec == "synthetic" or spec.startswith("synthetic:"):
+        from looming.synthetic import ApproachScene, SyntheticSource
+
+        return SyntheticSource(ApproachScene(width=640, height=360, focal_px=320.0, z0_m=5.0,
+                                             n_frames=60))
     if spec.startswith("cam:"):
         dev = spec[4:]
         return CameraSource(int(dev) if dev.isdigit() else dev)
