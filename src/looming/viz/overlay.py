@@ -38,7 +38,7 @@ def draw(image: np.ndarray, result: FrameResult, centre_width: float = 0.4) -> n
     """A BGR copy of ``image`` (BGR or grey) with ``result`` drawn on it."""
     out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
     h, w = out.shape[:2]
-    s = max(0.4, min(w, h) / 720.0)
+    s = max(1.0, w / 640.0)  # text scale: readable on small frames, larger on HD
 
     if result.mask is not None and result.mask.shape[:2] == (h, w):
         contours, _ = cv2.findContours(result.mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -79,7 +79,7 @@ def draw(image: np.ndarray, result: FrameResult, centre_width: float = 0.4) -> n
     cmd = result.control.command
     v = result.control.velocity
     _text(out, f"{_ARROWS.get(cmd, cmd.value)}  vx {v.vx_mps:+.1f} vy {v.vy_mps:+.1f} m/s",
-          (8, h - 10), 0.6 * s, RED if cmd is not Command.FORWARD else GREEN, 1 + int(s > 0.8))
+          (8, h - 10), 0.6 * s, RED if cmd is not Command.FORWARD else GREEN, 1 + int(s > 1.5))
     _text(out, f"#{result.frame} t={result.t_s:.2f}s feat {result.n_features} trk {result.n_tracked}",
           (8, 28), 0.45 * s, WHITE)
     return out
