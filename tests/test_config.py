@@ -77,3 +77,13 @@ def test_modes_switch_stages_without_touching_the_original():
 def test_cross_field_checks():
     with pytest.raises(ConfigError, match="off_threshold"):
         from_dict({"decision": {"on_threshold": 0.2, "off_threshold": 0.3}})
+
+
+def test_thesis_preset_turns_off_the_extensions():
+    from looming.config import presets
+
+    assert "thesis" in presets()
+    c = build("thesis")
+    assert c.tracking.persist is False and c.proximity.method == "template"
+    assert c.proximity.baseline_s == 0.0 and c.proximity.include_unit_scale is False
+    assert c.foreground.learning_rate == 0.1  # thesis values stay

@@ -402,9 +402,20 @@ def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
     return cfg.validate()
 
 
+PRESETS_DIR = Path(__file__).parent / "presets"
+
+
+def presets() -> list[str]:
+    """Names of the built-in configurations (``--config NAME``)."""
+    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+
+
 def load_toml(path: str | Path, base: Config | None = None) -> Config:
-    """Load a TOML configuration file; errors name the file, and the line where TOML gives it."""
+    """Load a TOML configuration file, or a built-in preset by name (``thesis``); errors name
+    the file, and the line where TOML gives it."""
     p = Path(path)
+    if not p.suffix and not p.exists() and (PRESETS_DIR / f"{p.name}.toml").exists():
+        p = PRESETS_DIR / f"{p.name}.toml"
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:

@@ -42,7 +42,7 @@ class VideoWriter:
         if self._writer is None:
             h, w = image.shape[:2]
             self._size = (w - w % 2, h - h % 2)
-            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
+            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter.fourcc(*"mp4v"),
                                            self.fps, self._size)
             if not self._writer.isOpened():
                 raise LoomingError(f"cannot write video {self.path}")
@@ -161,7 +161,7 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
         stack.callback(source.close)
         for frame, result in iterate(pipeline, source, max_frames, stats):
             jsonl.write(json.dumps(result.to_json()) + "\n")
-            if writer is not None:
+            if writer is not None and frame.image is not None:
                 writer.write(draw(frame.image, result, pipeline.config.decision.centre_width))
             if on_frame is not None:
                 on_frame(frame, result)

@@ -100,7 +100,7 @@ class SyntheticSource(Source):
 
 def write_video(path: str, scene: ApproachScene) -> None:
     """Write the scene as an MP4 file."""
-    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"mp4v"), scene.fps,
+    writer = cv2.VideoWriter(path, cv2.VideoWriter.fourcc(*"mp4v"), scene.fps,
                              (scene.width, scene.height))
     try:
         for img, _ in scene.frames():

@@ -21,7 +21,7 @@ from looming.errors import LoomingError
 def _commands() -> list[tuple[str, object]]:
     import looming._cli as pkg
 
-    found = []
+    found: list[tuple[str, object]] = []
     for info in pkgutil.iter_modules(pkg.__path__):
         if info.name.startswith("cmd_"):
             module = importlib.import_module(f"looming._cli.{info.name}")

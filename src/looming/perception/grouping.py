@@ -31,8 +31,8 @@ def group_points(points: np.ndarray, shape: tuple[int, ...], side_px: float,
     cx = np.clip((points[:, 0] / cell).astype(np.int64) + 1, 0, gw - 1)
     cy = np.clip((points[:, 1] / cell).astype(np.int64) + 1, 0, gh - 1)
     grid[cy, cx] = 255
-    grid = cv2.dilate(grid, np.ones((3, 3), np.uint8))
-    _, labels = cv2.connectedComponents(grid, connectivity=8)
+    grid = np.asarray(cv2.dilate(grid, np.ones((3, 3), np.uint8)), np.uint8)
+    _, labels = cv2.connectedComponents(grid, connectivity=8)  # (gh, gw) int32
     point_label = labels[cy, cx]
     order = np.argsort(point_label, kind="stable")
     uniq, starts, counts = np.unique(point_label[order], return_index=True, return_counts=True)

@@ -100,7 +100,7 @@ class ImageFolderSource(Source):
             raise SourceError(
                 f"{self.path} holds no images ({', '.join(s[1:] for s in IMAGE_SUFFIXES[:6])}, ...)"
             )
-        self.fps = fps
+        self.fps: float = fps
         self.length = len(self.files)
 
     def frames(self) -> Iterator[Frame]:
