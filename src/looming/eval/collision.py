@@ -104,6 +104,7 @@ class SequenceRun:
     max_threat: np.ndarray
     alarm: np.ndarray
     commands: list[str]
+    resets: list[int]
 
 
 def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
@@ -115,11 +116,13 @@ def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
     max_threat = np.zeros(n)
     alarm = np.zeros(n, bool)
     commands = []
+    resets = []
     prev_num = None
     for i, (num, path) in enumerate(zip(seq.numbers, seq.paths, strict=True)):
         if prev_num is not None and num != prev_num + 1:
             log.info("%s: gap from frame %d to %d, resetting the pipeline", seq.name, prev_num, num)
             pipe.reset()
+            resets.append(i)
         prev_num = num
         res = pipe.process(read_grey(path), float(num) / fps, frame=int(num))
         score[i] = res.threat.centre
@@ -128,7 +131,7 @@ def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
         commands.append(res.command.value)
         if bar is not None:
             bar.update(1)
-    return SequenceRun(seq, score, max_threat, alarm, commands)
+    return SequenceRun(seq, score, max_threat, alarm, commands, resets)
 
 
 def warning_lead(alarm: np.ndarray, labels: np.ndarray) -> int | None:
@@ -196,7 +199,7 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
         "sequences": per_seq, "dronet": DRONET,
         "frames": {r.seq.name: {"frame": r.seq.numbers.tolist(), "label": r.seq.labels.astype(int).tolist(),
                                 "score": np.round(r.score, 4).tolist(), "alarm": r.alarm.astype(int).tolist(),
-                                "command": r.commands} for r in runs},
+                                "command": r.commands, "resets_at": r.resets} for r in runs},
     })
     cols = ["sequence", "frames", "positives", "alarms", "AUC", "AUC max", "precision", "recall",
             "F1", "accuracy", "lead frames"]
