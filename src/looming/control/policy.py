@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from looming.config import DecisionConfig
 from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
 
@@ -50,6 +52,35 @@ def sector_threat(obstacles: Sequence[Obstacle], width_px: int, cfg: DecisionCon
             frac = overlap / max(1.0, min(float(w), b - a))
             out[i] = max(out[i], ob.threat * min(1.0, frac))
     return Threat(*(min(1.0, v) for v in out))
+
+
+def lost_track_threat(points_px: np.ndarray, ok: np.ndarray, width_px: int,
+                      cfg: DecisionConfig) -> Threat:
+    """Threat per sector from the tracks lost between two frames (the lost-track cue).
+
+    A near obstacle's image moves and deforms faster than Lucas-Kanade follows (flow and
+    expansion grow as 1/distance), so the points on it fail the forward-backward check while the
+    far scene keeps tracking. A sector's threat is its fraction of lost points over
+    ``lost_full``, when it held at least ``lost_min_points`` points.
+
+    Args:
+        points_px: ``(N, 2) float32`` the points in the previous frame, px.
+        ok: ``(N,) bool`` which of them were tracked into this frame.
+        width_px: the frame width, px.
+    """
+    if cfg.lost_full <= 0 or points_px.shape[0] == 0:
+        return Threat()
+    c0 = width_px * (1.0 - cfg.centre_width) / 2.0
+    sector = np.digitize(points_px[:, 0], [c0, width_px - c0])  # 0 left, 1 centre, 2 right
+    n = np.bincount(sector, minlength=3)
+    n_lost = np.bincount(sector, weights=~ok, minlength=3)
+    frac = np.divide(n_lost, n, out=np.zeros(3), where=n >= cfg.lost_min_points)
+    return Threat(*(float(v) for v in np.clip(frac / cfg.lost_full, 0.0, 1.0)))
+
+
+def combine(a: Threat, b: Threat) -> Threat:
+    """The larger threat of ``a`` and ``b`` in each sector."""
+    return Threat(max(a.left, b.left), max(a.centre, b.centre), max(a.right, b.right))
 
 
 class Controller:

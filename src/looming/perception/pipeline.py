@@ -18,7 +18,13 @@ import cv2
 import numpy as np
 
 from looming.config import Config, Mode
-from looming.control.policy import Controller, obstacle_threat, sector_threat
+from looming.control.policy import (
+    Controller,
+    combine,
+    lost_track_threat,
+    obstacle_threat,
+    sector_threat,
+)
 from looming.perception.clustering import Clustering
 from looming.perception.depth import Depth
 from looming.perception.features import Features
@@ -138,9 +144,11 @@ class Pipeline:
         prev_pts = np.empty((0, 2), np.float32)
         pts = np.empty((0, 2), np.float32)
         ids = np.empty(0, np.int64)
+        lost = Threat()
         if self._prev_grey is not None and self._prev_points.shape[0] > 0:
             ok, nxt = self.tracking.process(self._prev_grey, grey, self._prev_points)
             prev_pts, pts, ids = self._prev_points[ok], nxt[ok], self._prev_ids[ok]
+            lost = lost_track_threat(self._prev_points, ok, grey.shape[1], cfg.decision)
         self.history.push(t_s, ids, pts)
         t2 = time.perf_counter()
         timings["tracking"] = (t2 - t1) * 1e3
@@ -181,6 +189,7 @@ class Pipeline:
 
         # 7. decision
         threat = sector_threat(obstacles, grey.shape[1], cfg.decision) if obstacles else Threat()
+        threat = combine(threat, lost)
         control = self.controller.decide(threat, obstacles, grey.shape[1], t_s)
         t7 = time.perf_counter()
         timings["decision"] = (t7 - t6) * 1e3

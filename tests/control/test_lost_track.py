@@ -1,0 +1,34 @@
+import numpy as np
+
+from looming.config import DecisionConfig
+from looming.control.policy import combine, lost_track_threat
+from looming.types import Threat
+
+
+def _points(xs):
+    return np.array([[x, 50.0] for x in xs], np.float32)
+
+
+def test_the_lost_fraction_is_the_threat_of_its_sector():
+    cfg = DecisionConfig(lost_full=1.0, lost_min_points=4)
+    xs = [10] * 8 + [100] * 8 + [190] * 8  # 200 px wide: left, centre, right
+    ok = np.ones(24, bool)
+    ok[8:14] = False  # 6 of 8 centre points lost
+    t = lost_track_threat(_points(xs), ok, 200, cfg)
+    assert t.centre == 0.75 and t.left == 0.0 and t.right == 0.0
+
+
+def test_too_few_points_in_a_sector_give_no_threat():
+    cfg = DecisionConfig(lost_full=1.0, lost_min_points=10)
+    t = lost_track_threat(_points([100] * 5), np.zeros(5, bool), 200, cfg)
+    assert t == Threat()
+
+
+def test_the_cue_is_off_at_zero_and_scales_with_lost_full():
+    pts, ok = _points([100] * 10), np.array([False] * 3 + [True] * 7)
+    assert lost_track_threat(pts, ok, 200, DecisionConfig(lost_full=0.0)) == Threat()
+    assert lost_track_threat(pts, ok, 200, DecisionConfig(lost_full=0.5)).centre == 0.6
+
+
+def test_combine_takes_the_larger_threat_per_sector():
+    assert combine(Threat(0.2, 0.9, 0.0), Threat(0.5, 0.1, 0.3)) == Threat(0.5, 0.9, 0.3)
