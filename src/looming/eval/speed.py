@@ -29,7 +29,7 @@ from looming.perception.pipeline import STAGES, Pipeline
 log = logging.getLogger(__name__)
 
 DEFAULT_BUDGETS = (50, 100, 200, 400, 800, 1200, 1600, 2400, 3200)
-#: thesis Fig. 5.8: the frame rate collapses once more than this many features are tracked.
+#: thesis Fig. 5.8: the frame rate collapses once more than this many features are detected.
 THESIS_COLLAPSE_FEATURES = 1200
 
 
@@ -157,13 +157,14 @@ def _report(rows: dict[int, dict[str, float]], source: str, n: int, shape: tuple
     })
     default_budget = Config().features.max_corners
     ref = rows.get(default_budget) or next(iter(rows.values()))
-    over = [v for v in rows.values() if v["tracked"] > THESIS_COLLAPSE_FEATURES]
+    over = [v for v in rows.values() if v["features"] > THESIS_COLLAPSE_FEATURES]
     rep.overall.update({
-        "fps_at_default_budget": ref["fps"], "tracked_at_default_budget": ref["tracked"],
+        "fps_at_default_budget": ref["fps"], "features_at_default_budget": ref["features"],
+        "tracked_at_default_budget": ref["tracked"],
         "default_budget": default_budget if default_budget in rows else None,
         "fps_min": min(v["fps"] for v in rows.values()),
         "fps_max": max(v["fps"] for v in rows.values()),
-        "fps_above_1200_tracked": over[0]["fps"] if over else None,
+        "fps_above_1200_features": over[0]["fps"] if over else None,
     })
     cols = ["max_corners", "features", "tracked", "ms/frame", "fps", "p90 ms", "foreground ms",
             "features ms", "tracking ms", "proximity ms"]
@@ -173,17 +174,17 @@ def _report(rows: dict[int, dict[str, float]], source: str, n: int, shape: tuple
     rep.section(f"{source}, {n} frames {shape[1]}x{shape[0]}, mode {mode.value}",
                 table(cols, trs, digits=1))
     rep.section("Machine", machine + ". Thesis Fig. 5.8: the frame rate collapses above about "
-                f"{THESIS_COLLAPSE_FEATURES} tracked features (its own hardware).")
+                f"{THESIS_COLLAPSE_FEATURES} features (its own hardware). Features = corners detected per frame (Fig. 5.8's axis); tracked = points followed into the next frame after clustering.")
     fig, ax = new_figure(6, 4)
-    x = [v["tracked"] for v in rows.values()]
+    x = [v["features"] for v in rows.values()]
     ax.plot(x, [v["fps"] for v in rows.values()], "o-")
     for k, v in rows.items():
-        ax.annotate(str(k), (v["tracked"], v["fps"]), fontsize=7, xytext=(3, 3),
+        ax.annotate(str(k), (v["features"], v["fps"]), fontsize=7, xytext=(3, 3),
                     textcoords="offset points")
     ax.axvline(THESIS_COLLAPSE_FEATURES, color="grey", ls=":", label="thesis: collapse > 1200")
-    ax.set_xlabel("features tracked per frame (mean)")
+    ax.set_xlabel("features detected per frame (mean)")
     ax.set_ylabel("frames per second")
-    ax.set_title("Frame rate against tracked features (labels: max_corners)")
+    ax.set_title("Frame rate against features (labels: max_corners)")
     ax.legend()
     rep.plot("speed.png", fig)
     return rep

@@ -155,12 +155,14 @@ class TrackScore:
         return dict(self.__dict__)
 
 
-def foreground_mask(pair: FlowPair, cfg: Config) -> np.ndarray:
-    """The foreground stage's mask of frame 10 after warming on the earlier frames."""
+def foreground_mask(pair: FlowPair, cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """The foreground stage's mask of frame 10 after warming on the earlier frames, and the
+    unfiltered model output (``(H, W) uint8`` each)."""
     fg = Foreground(cfg.foreground)
     for img in pair.warmup:
         fg.process(img)
-    return fg.process(pair.frame10)
+    mask = fg.process(pair.frame10)
+    return mask, (fg.raw if fg.raw is not None else np.zeros_like(mask))
 
 
 def track_points(pair: FlowPair, cfg: Config, use_foreground: bool, use_clustering: bool,
@@ -170,7 +172,7 @@ def track_points(pair: FlowPair, cfg: Config, use_foreground: bool, use_clusteri
     Returns the score, the detected points ``(N, 2)``, their tracked positions ``(N, 2)`` and
     ``(N,) int8`` status: 1 correct, -1 incorrect, 0 lost, 2 tracked but unscored.
     """
-    mask = foreground_mask(pair, cfg) if use_foreground else None
+    mask = foreground_mask(pair, cfg)[0] if use_foreground else None
     pts = Features(cfg.features).process(pair.frame10, mask)
     if use_clustering and pts.shape[0]:
         kept, _ = Clustering(cfg.clustering).process(pts)
@@ -231,7 +233,16 @@ def evaluate_tracking(path: str | Path, config: Config | None = None, tolerance_
             c = cfg.copy()
             c.tracking.max_level = int(key)
             sweep[int(key)] = track_points(pair, c, False, True, tolerance_px)[0]
-    return _report(pair, cfg, tolerance_px, settings, results, sweep, overlay)
+    rep = _report(pair, cfg, tolerance_px, settings, results, sweep, overlay)
+    if pair.warmup:
+        mask, raw = foreground_mask(pair, cfg)
+        cover = {"mask": float((mask > 0).mean()), "raw": float((raw > 0).mean())}
+        rep.data["foreground_cover_fraction"] = cover
+        rep.section("Foreground on frame 10", (
+            f"The mask covers {100 * cover['mask']:.2f}% of frame 10 after the contour filter "
+            f"(foreground.min_contour_area = {cfg.foreground.min_contour_area:g} of the area); "
+            f"the raw {cfg.foreground.method.upper()} output covers {100 * cover['raw']:.2f}%."))
+    return rep
 
 
 def _report(pair: FlowPair, cfg: Config, tol: float, settings: dict, results: dict[str, TrackScore],
