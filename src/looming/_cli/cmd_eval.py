@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         from looming.eval.speed import DEFAULT_BUDGETS, evaluate_speed
 
-        budgets = DEFAULT_BUDGETS
+        budgets: tuple[int, ...] = DEFAULT_BUDGETS
         if args.budgets:
             try:
                 budgets = tuple(int(v) for v in args.budgets.split(","))

@@ -137,11 +137,11 @@ def evaluate_foreground(path: str | Path, config: Config | None = None,
 
     video = open_cdnet(path, limit)
     cfg = (config or Config()).copy()
-    stages = {}
+    stages: dict[str, Foreground] = {}
     for method in ("mog", "mog2"):
-        c = cfg.copy().foreground
-        c.method = method
-        stages[method] = Foreground(c)
+        fg_cfg = cfg.copy().foreground
+        fg_cfg.method = method
+        stages[method] = Foreground(fg_cfg)
     scores = {v: VariantScore() for v in VARIANTS}
     curves: dict[str, list[float]] = {v: [] for v in VARIANTS}
     frames = range(video.first, video.last + 1)
@@ -152,10 +152,10 @@ def evaluate_foreground(path: str | Path, config: Config | None = None,
                 f"{video.input_path(n)} is {grey.shape[1]}x{grey.shape[0]} but ROI.bmp is "
                 f"{video.roi.shape[1]}x{video.roi.shape[0]}"
             )
-        masks = {}
+        masks: dict[str, np.ndarray] = {}
         for method, stage in stages.items():
             masks[f"{method}+filter"] = stage.process(grey, filter_contours_=True)
-            masks[method] = stage.raw
+            masks[method] = stage.raw if stage.raw is not None else masks[f"{method}+filter"]
         if n < video.first_scored:
             continue
         gt_path = video.gt_path(n)

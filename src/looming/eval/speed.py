@@ -51,7 +51,7 @@ def read_video(path: str | Path, max_frames: int) -> tuple[list[np.ndarray], flo
     cap = cv2.VideoCapture(str(p))
     try:
         fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0) or 30.0
-        frames = []
+        frames: list[np.ndarray] = []
         while len(frames) < max_frames:
             ok, img = cap.read()
             if not ok:
