@@ -32,3 +32,42 @@ def test_the_cue_is_off_at_zero_and_scales_with_lost_full():
 
 def test_combine_takes_the_larger_threat_per_sector():
     assert combine(Threat(0.2, 0.9, 0.0), Threat(0.5, 0.1, 0.3)) == Threat(0.5, 0.9, 0.3)
+
+
+def _scrambled_centre(n_frames, seed=0):
+    """Frames of a still textured scene whose centre turns into fresh texture every frame from
+    frame 5 on: what a near obstacle moving faster than LK follows looks like to the tracker."""
+    from looming.synthetic import texture
+
+    rng = np.random.default_rng(seed)
+    bg = texture((120, 160), seed=seed)
+    for i in range(n_frames):
+        img = bg.copy()
+        if i >= 5:
+            img[30:90, 60:100] = texture((60, 40), seed=int(rng.integers(1 << 30)))
+        yield img, i / 15.0
+
+
+def _run(cfg):
+    from looming.perception.pipeline import Pipeline
+
+    pipe = Pipeline(cfg)
+    return [pipe.process(img, t) for img, t in _scrambled_centre(12)]
+
+
+def test_untrackable_centre_raises_the_centre_threat_and_the_pipeline_avoids():
+    from looming.config import Config
+
+    res = _run(Config())
+    late = res[7:]
+    assert max(r.threat.centre for r in late) >= 0.5
+    assert any(r.command.value != "forward" for r in late)
+    assert all(r.threat.centre == 0.0 for r in res[:5])
+
+
+def test_without_the_cue_the_untrackable_centre_is_not_seen():
+    from looming.config import Config
+
+    cfg = Config()
+    cfg.decision.lost_full = 0.0
+    assert all(r.threat.centre < 0.5 for r in _run(cfg))

@@ -28,7 +28,7 @@ from looming.perception.pipeline import STAGES, Pipeline
 
 log = logging.getLogger(__name__)
 
-DEFAULT_BUDGETS = (50, 100, 200, 400, 800, 1200, 1600, 2400, 3200)
+DEFAULT_BUDGETS = (50, 100, 200, 400, 600, 800, 1200, 1600, 2400, 3200)
 #: thesis Fig. 5.8: the frame rate collapses once more than this many features are detected.
 THESIS_COLLAPSE_FEATURES = 1200
 
