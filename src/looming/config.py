@@ -128,6 +128,10 @@ class TrackingConfig:
         "objects found in the foreground irrespective of their motion, 6); off = re-detect "
         "every frame",
     )
+    gain_compensation: bool = param(
+        False, "scale the previous frame to the current frame's mean brightness before LK, so an "
+        "exposure change does not break every track at once",
+    )
     fb_max_px: float = param(
         1.0, "forward-backward check: drop points that do not return within this distance",
         unit="px", lo=0.0, hi=100.0,

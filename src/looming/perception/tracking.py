@@ -10,6 +10,15 @@ from looming.config import TrackingConfig
 from looming.perception.base import Stage
 
 
+def match_gain(prev_grey: np.ndarray, grey: np.ndarray) -> np.ndarray:
+    """``prev_grey`` scaled by the ratio of the two frames' mean brightness (an exposure or gain
+    change multiplies every pixel; LK assumes constant brightness)."""
+    m_prev, m_now = float(prev_grey.mean()), float(grey.mean())
+    if m_prev < 1.0 or abs(m_now / m_prev - 1.0) < 0.01:
+        return prev_grey
+    return cv2.convertScaleAbs(prev_grey, alpha=m_now / m_prev)
+
+
 class Tracking(Stage):
     """``process(prev_grey, grey, points)`` -> (ok ``(N,) bool``, new positions ``(N, 2)``).
 
@@ -38,6 +47,8 @@ class Tracking(Stage):
         if n == 0:
             return np.zeros(0, bool), np.empty((0, 2), np.float32)
         pts = np.ascontiguousarray(points, dtype=np.float32)
+        if self.cfg.gain_compensation:
+            prev_grey = match_gain(prev_grey, grey)
         nxt, ok = self._lk(prev_grey, grey, pts)
         if self.cfg.fb_max_px > 0:
             back, ok_back = self._lk(grey, prev_grey, nxt)
