@@ -129,8 +129,11 @@ class TrackingConfig:
         "every frame",
     )
     gain_compensation: bool = param(
-        False, "scale the previous frame to the current frame's mean brightness before LK, so an "
-        "exposure change does not break every track at once",
+        True, "scale the previous frame to the current frame's mean brightness before LK, so an "
+        "exposure change does not break every track at once. looming experiments (5 runs x 3 "
+        "scenarios x 4 modes): successes 29 -> 30, collisions 31 -> 27 alone; with "
+        "decision.lost_full = 1, 31 successes and 21 collisions (proposed: 9 -> 10 goals, 13 -> 16 "
+        "of 25 obstacles); PULP-Himax collision F1 unchanged (0.700)",
     )
     fb_max_px: float = param(
         1.0, "forward-backward check: drop points that do not return within this distance",
