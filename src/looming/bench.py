@@ -94,13 +94,13 @@ def _resize(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
 
 def synthetic_input(size: tuple[int, int], n_frames: int = 90, fps: float = 30.0) -> BenchInput:
-    """An approach clip rendered at ``size``: the object comes from 5 m at 1 m/s, 0.6 m wide, with
-    a focal length of half the width (a 90 degree field of view)."""
+    """An approach clip rendered at ``size``: a 1 m wide object comes from 5 m at 1.5 m/s (to 0.5 m
+    in 90 frames at 30 fps), focal length half the width (a 90 degree field of view)."""
     from looming.synthetic import ApproachScene
 
     w, h = size
     scene = ApproachScene(width=w, height=h, fps=fps, n_frames=n_frames, z0_m=5.0,
-                          focal_px=w / 2.0)
+                          speed_mps=1.5, size_m=1.0, focal_px=w / 2.0)
     return BenchInput("synthetic", [img for img, _ in scene.frames()], fps)
 
 
