@@ -96,21 +96,25 @@ class Foreground(Stage):
         self.cfg = cfg
         self.raw: np.ndarray | None = None
         self._model: cv2.BackgroundSubtractor | None = None
+        self._kernel_cache: np.ndarray | None = None
 
     def reset(self) -> None:
         self._model = None
         self.raw = None
 
     def _kernel(self) -> np.ndarray:
-        k = self.cfg.close_px
-        return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        if self._kernel_cache is None:
+            k = self.cfg.close_px
+            self._kernel_cache = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        return self._kernel_cache
 
     def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
         cfg = self.cfg
         if self._model is None:
             self._model = BACKGROUND_MODELS[cfg.method](cfg)
         x, y, w, h = roi_rect(grey.shape, cfg.roi)
-        region = grey[y : y + h, x : x + w]
+        whole = (x, y, w, h) == (0, 0, grey.shape[1], grey.shape[0])
+        region = grey if whole else grey[y : y + h, x : x + w]
         if cfg.downscale > 1.0:
             small = cv2.resize(region, (max(1, int(w / cfg.downscale)), max(1, int(h / cfg.downscale))),
                                interpolation=cv2.INTER_AREA)
@@ -118,7 +122,8 @@ class Foreground(Stage):
             raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
         else:
             raw = self._model.apply(region, learningRate=cfg.learning_rate)
-        raw = np.where(raw > 127, 255, 0).astype(np.uint8)  # MOG2 shadows (127) count as background
+        # MOG2 shadows (127) count as background
+        cv2.threshold(raw, 127, 255, cv2.THRESH_BINARY, dst=raw)
         if filter_contours_ and cfg.close_px > 1:
             raw_closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, self._kernel())
         else:
@@ -127,6 +132,9 @@ class Foreground(Stage):
             region_mask = filter_contours(raw_closed, cfg.min_contour_area * w * h, cfg.fill)
         else:
             region_mask = raw
+        if whole:
+            self.raw = raw
+            return region_mask if filter_contours_ else raw.copy()
         full = np.zeros(grey.shape[:2], np.uint8)
         full[y : y + h, x : x + w] = region_mask
         raw_full = np.zeros(grey.shape[:2], np.uint8)
