@@ -80,8 +80,18 @@ class ForegroundConfig:
     )
     fill: bool = param(True, "fill the kept contours (thesis Alg. 1: fill gaps uniformly)")
     downscale: float = param(
-        1.0, "run the background model on the frame shrunk by this factor (speed; 1 = off)",
-        lo=1.0, hi=8.0,
+        1.0, "run the background model on the frame shrunk by this factor (area average; "
+        "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
+    )
+    model_width_px: int = param(
+        320, "the background model sees every k-th pixel of every k-th row, k the largest "
+        "whole step that leaves at least this many columns (the model is per pixel, so this is "
+        "the full model on a subset of the pixels); the mask is then closed and filtered at full "
+        "size. 320 (k=2 at 640x360, 4 at 1280x720): the foreground stage takes 1.65 instead of "
+        "4.2 ms at 640x360 and 2.9 instead of 15.2 ms at 1280x720 (bikes, one core); frames up to "
+        "639 px wide are unchanged; the looming-bottle clip upscaled to 640 px gives the same "
+        "commands, the synthetic approach at 640x360 is seen 2-7 frames later (0 = off)",
+        unit="px", lo=0, hi=100000,
     )
 
 

@@ -108,6 +108,13 @@ class Foreground(Stage):
             self._kernel_cache = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         return self._kernel_cache
 
+    def model_step(self, width_px: int) -> int:
+        """The pixel step of the background model for a region ``width_px`` wide (1 = every
+        pixel): the largest whole step leaving at least ``model_width_px`` columns."""
+        if self.cfg.model_width_px <= 0 or self.cfg.downscale > 1.0:
+            return 1
+        return max(1, width_px // self.cfg.model_width_px)
+
     def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
         cfg = self.cfg
         if self._model is None:
@@ -115,9 +122,14 @@ class Foreground(Stage):
         x, y, w, h = roi_rect(grey.shape, cfg.roi)
         whole = (x, y, w, h) == (0, 0, grey.shape[1], grey.shape[0])
         region = grey if whole else grey[y : y + h, x : x + w]
+        step = self.model_step(w)
         if cfg.downscale > 1.0:
             small = cv2.resize(region, (max(1, int(w / cfg.downscale)), max(1, int(h / cfg.downscale))),
                                interpolation=cv2.INTER_AREA)
+            raw_small = self._model.apply(small, learningRate=cfg.learning_rate)
+            raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
+        elif step > 1:
+            small = np.ascontiguousarray(region[::step, ::step])
             raw_small = self._model.apply(small, learningRate=cfg.learning_rate)
             raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
         else:
