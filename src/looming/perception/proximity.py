@@ -55,16 +55,24 @@ def scales_of(cfg: ProximityConfig) -> np.ndarray:
 
 def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, int],
                  prev_centre: tuple[float, float], scales: np.ndarray, search_px: int,
-                 max_side_px: int) -> tuple[int, np.ndarray] | None:
+                 max_side_px: int, coarse: bool = False) -> tuple[int, np.ndarray] | None:
     """Score each scale: the current window ``box`` against the baseline frame around
     ``prev_centre`` enlarged by the scale.
+
+    With ``coarse``, every other scale is scored first, then the two neighbours of the best
+    one (and of a better neighbour, until the best has both neighbours scored): the same best
+    scale and refinement whenever the scores rise to one peak and fall, for about 6 of the 10
+    matches. Scales not scored are left at -1.
 
     Returns the index of the best scale and the ``(S,)`` scores, or ``None`` when the window
     falls off the frame.
     """
     x, y, w, h = box
     templ = curr[y : y + h, x : x + w]
-    if templ.size == 0 or templ.std() < 1.0:
+    if templ.size == 0:
+        return None
+    _, std = cv2.meanStdDev(templ)
+    if float(std[0, 0]) < 1.0:
         return None
     shrink = min(1.0, max_side_px / max(w, h))
     if shrink < 1.0:
@@ -73,8 +81,13 @@ def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, i
     th, tw = templ.shape[:2]
     H, W = prev.shape[:2]
     pcx, pcy = prev_centre
-    scores = np.full(len(scales), -1.0)
-    for i, s in enumerate(scales):
+    n = len(scales)
+    scores = np.full(n, -1.0)
+    done = np.zeros(n, bool)
+
+    def score(i: int) -> None:
+        done[i] = True
+        s = float(scales[i])
         # Region of the baseline frame that grows onto the window at scale s, plus a search margin
         # (search_px in the current frame's pixels).
         half_w = (w / 2.0 + search_px / shrink) / s
@@ -85,16 +98,30 @@ def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, i
             # clip: a partly visible region is still matched on what is left
             x0, y0, x1, y1 = max(0, x0), max(0, y0), min(W, x1), min(H, y1)
         if x1 - x0 < 4 or y1 - y0 < 4:
-            continue
+            return
         region = prev[y0:y1, x0:x1]
         f = s * shrink
         big = cv2.resize(region, (max(1, int(round((x1 - x0) * f))), max(1, int(round((y1 - y0) * f)))),
                          interpolation=cv2.INTER_LINEAR)
         if big.shape[0] < th or big.shape[1] < tw:
-            continue
+            return
         res = cv2.matchTemplate(big, templ, cv2.TM_CCOEFF_NORMED)
-        scores[i] = float(res.max())
-    if not np.isfinite(scores).any() or scores.max() <= -1.0:
+        scores[i] = float(cv2.minMaxLoc(res)[1])
+
+    if not coarse or n < 4:
+        for i in range(n):
+            score(i)
+    else:
+        for i in range(0, n, 2):
+            score(i)
+        while True:
+            best = int(np.argmax(scores))
+            todo = [j for j in (best - 1, best + 1) if 0 <= j < n and not done[j]]
+            if not todo:
+                break
+            for j in todo:
+                score(j)
+    if scores.max() <= -1.0:
         return None
     return int(np.argmax(scores)), scores
 
@@ -170,7 +197,7 @@ class Proximity(Stage):
         win_cx, win_cy = x0 + mw / 2.0, y0 + mh / 2.0
         prev_centre = (win_cx - shift_px[0], win_cy - shift_px[1])
         found = match_scales(prev, curr, (x0, y0, mw, mh), prev_centre, self.scales,
-                             cfg.search_px, cfg.max_template_px)
+                             cfg.search_px, cfg.max_template_px, coarse=cfg.scale_search == "coarse")
         if found is None:
             return NO_MATCH
         best, scores = found
