@@ -203,7 +203,7 @@ class ProximityConfig:
         "coarse", "score every scale (all) or every other scale and then the best one's neighbours "
         "(coarse: the same best scale when the scores have one peak; bikes 640x360: 36% fewer "
         "matches, 60 -> 41 in the worst frame, the same commands on bikes, looming-bottle and "
-        "the synthetic approach; 6 of 729 obstacle scales differ, all but one scoring < 0.35)",
+        "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
         choices=("all", "coarse"),
     )
     search_px: int = param(8, "search margin for the match at the template's scale",
