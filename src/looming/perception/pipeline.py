@@ -46,6 +46,46 @@ def to_grey(image: np.ndarray) -> np.ndarray:
     raise ValueError(f"unsupported image shape {image.shape}")
 
 
+def _disc_offsets(radius_px: int) -> np.ndarray:
+    """``(K, 2) int64`` pixel offsets ``(dx, dy)`` of the filled circle OpenCV draws."""
+    stamp = np.zeros((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
+    cv2.circle(stamp, (radius_px, radius_px), radius_px, 255, -1)
+    dy, dx = np.nonzero(stamp)
+    return np.stack([dx - radius_px, dy - radius_px], axis=1).astype(np.int32)
+
+
+_DISCS: dict[int, np.ndarray] = {}
+
+
+def clear_discs(image: np.ndarray, points: np.ndarray, radius_px: int) -> None:
+    """Set to 0 the filled circle of ``radius_px`` around each point (truncated to whole
+    pixels), in place: the pixels ``cv2.circle(image, p, radius_px, 0, -1)`` would clear, for
+    all points at once.
+
+    Args:
+        image: ``(H, W) uint8``, changed in place.
+        points: ``(N, 2) float32`` positions, px.
+    """
+    if points.shape[0] == 0:
+        return
+    offs = _DISCS.get(radius_px)
+    if offs is None:
+        offs = _DISCS[radius_px] = _disc_offsets(radius_px)
+    h, w = image.shape[:2]
+    if not image.flags.c_contiguous:
+        raise ValueError("clear_discs needs a C-contiguous image")
+    centres = points.astype(np.int32)
+    xs = centres[:, None, 0] + offs[None, :, 0]
+    ys = centres[:, None, 1] + offs[None, :, 1]
+    flat = ys * w + xs
+    if (centres.min(axis=0) >= radius_px).all() and centres[:, 0].max() < w - radius_px \
+            and centres[:, 1].max() < h - radius_px:
+        image.reshape(-1)[flat.ravel()] = 0  # every disc inside: no clipping
+        return
+    inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    image.reshape(-1)[flat[inside]] = 0
+
+
 class Pipeline:
     """The thesis's obstacle detection and decision, frame by frame.
 
@@ -208,8 +248,7 @@ class Pipeline:
             return pts[: self.config.features.max_corners]
         free = (np.full(grey.shape[:2], 255, np.uint8) if mask is None else mask.copy())
         r = max(1, int(round(self.config.features.min_distance_px)))
-        for x, y in pts.astype(np.int32):
-            cv2.circle(free, (int(x), int(y)), r, 0, -1)
+        clear_discs(free, pts, r)
         new = self.features.process(grey, free, max_corners=budget)
         return np.concatenate([pts, new]) if new.shape[0] else pts
 
