@@ -379,6 +379,7 @@ def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
     frames instead of building a backlog). Returns latency (frame arrival to command) median and
     p99 in ms, frames released, processed and dropped.
     """
+    from looming.sources.base import Frame
     from looming.sources.live import LiveSource, PacedSource
 
     set_threads(threads)
@@ -387,13 +388,15 @@ def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
     for image, t_s, i in data.stream(min(30, len(data.images))):
         pipe.process(image, t_s, i)
     pipe.reset()
-    live = LiveSource(PacedSource(data.stream(n), rate_hz=rate_hz, n_frames=n))
+    frames_in = (Frame(image, t_s, i) for image, t_s, i in data.stream(n))
+    live = LiveSource(PacedSource(frames_in, rate_hz=rate_hz, n_frames=n))
     latency: list[float] = []
     total: list[float] = []
     t0 = time.perf_counter()
     try:
         for frame in live.frames():
-            assert frame.image is not None
+            if frame.image is None:
+                continue
             r = pipe.process(frame.image, frame.t_s, frame.index)
             done = time.monotonic()
             _ = r.control
@@ -403,6 +406,8 @@ def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
                 _busy(slow_ms / 1e3)
     finally:
         live.close()
+    if live.error is not None:
+        raise LoomingError(f"live benchmark: the capture thread failed: {live.error}")
     wall = time.perf_counter() - t0
     w, h = data.size
     return {

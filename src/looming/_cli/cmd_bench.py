@@ -122,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
                         lat = rec["latency_ms"]
                         print(f"{label} live @{args.rate:g} Hz, {threads} thread(s): latency "
                               f"arrival->command median {lat['median']} ms, p99 {lat['p99']} ms; "
+                              f"pipeline median {rec['total']['median_ms']} ms; "
                               f"{rec['released']} released, {rec['processed']} processed, "
                               f"{rec['dropped']} dropped")
                     continue
