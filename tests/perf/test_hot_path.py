@@ -1,0 +1,107 @@
+"""The speed-ups keep the method: the same corners, the same cleared discs, the same best scale,
+and what the pipeline carries between frames stays bounded on a long run."""
+
+import cv2
+import numpy as np
+import pytest
+
+from looming import Config, Pipeline
+from looming.bench import bookkeeping, synthetic_input
+from looming.config import FeaturesConfig, ForegroundConfig
+from looming.perception.features import Features
+from looming.perception.foreground import Foreground
+from looming.perception.pipeline import clear_discs
+from looming.perception.proximity import match_scales, scales_of
+from looming.synthetic import ApproachScene, texture
+
+
+def _frame(seed=0, shape=(180, 320)):
+    return texture(shape, seed, blob_px=5.0)
+
+
+@pytest.mark.parametrize("box", [(40, 30, 60, 50), (0, 0, 30, 40), (250, 120, 70, 60)],
+                         ids=["inside", "top-left-corner", "bottom-right-corner"])
+def test_corners_in_a_mask_are_the_full_frame_corners(box):
+    grey = _frame()
+    mask = np.zeros_like(grey)
+    x, y, w, h = box
+    mask[y : y + h, x : x + w] = 255
+    cfg = FeaturesConfig()
+    full = cv2.goodFeaturesToTrack(grey, cfg.max_corners, cfg.quality_level, cfg.min_distance_px,
+                                   mask=mask, blockSize=cfg.block_size).reshape(-1, 2)
+    got = Features(cfg).process(grey, mask)
+    assert got.shape[0] > 5
+    np.testing.assert_array_equal(got, full)
+
+
+def test_an_empty_mask_gives_no_corners():
+    grey = _frame()
+    assert Features(FeaturesConfig()).process(grey, np.zeros_like(grey)).shape == (0, 2)
+
+
+@pytest.mark.parametrize("radius", [1, 3, 5, 9])
+def test_cleared_discs_are_the_circles_opencv_draws(radius):
+    rng = np.random.default_rng(radius)
+    pts = (rng.random((80, 2)) * [140, 100] - [10, 10]).astype(np.float32)  # some off the image
+    want = np.full((80, 120), 255, np.uint8)
+    for x, y in pts.astype(np.int32):
+        cv2.circle(want, (int(x), int(y)), radius, 0, -1)
+    got = np.full((80, 120), 255, np.uint8)
+    clear_discs(got, pts, radius)
+    np.testing.assert_array_equal(got, want)
+
+
+def test_coarse_scale_search_finds_the_same_scale_as_the_full_search():
+    base = _frame(3, (240, 320))
+    cfg = Config().proximity
+    scales = scales_of(cfg)
+    for true_scale in (1.0, 1.25, 1.5, 1.8):
+        grown = cv2.resize(base, None, fx=true_scale, fy=true_scale, interpolation=cv2.INTER_LINEAR)
+        cy, cx = grown.shape[0] // 2, grown.shape[1] // 2
+        curr = grown[cy - 120 : cy + 120, cx - 160 : cx + 160]
+        box = (110, 70, 100, 100)
+        centre = (160.0, 120.0)
+        full = match_scales(base, curr, box, centre, scales, cfg.search_px, cfg.max_template_px)
+        coarse = match_scales(base, curr, box, centre, scales, cfg.search_px,
+                              cfg.max_template_px, coarse=True)
+        assert full is not None and coarse is not None
+        assert coarse[0] == full[0]
+        assert coarse[1][coarse[0]] == full[1][full[0]]
+        assert (coarse[1] > -1).sum() < len(scales)  # it did skip scales
+
+
+def test_small_frames_get_the_background_model_at_full_resolution():
+    frames = [f for f, _ in ApproachScene(width=320, height=240, n_frames=12).frames()]
+    full_cfg = ForegroundConfig()
+    full_cfg.model_width_px = 0
+    a, b = Foreground(ForegroundConfig()), Foreground(full_cfg)
+    for f in frames:
+        g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
+        np.testing.assert_array_equal(a.process(g), b.process(g))
+
+
+def test_large_frames_give_a_full_size_mask_from_the_subsampled_model():
+    fg = Foreground(ForegroundConfig())
+    assert fg.model_step(1280) == 4 and fg.model_step(640) == 2 and fg.model_step(639) == 1
+    data = synthetic_input((640, 360), n_frames=30)
+    masks = [fg.process(cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for f in data.images]
+    assert masks[-1].shape == (360, 640)
+    assert fg.raw.shape == (360, 640)
+    assert set(np.unique(np.concatenate(masks))) == {0, 255}  # the approaching object is found
+
+
+def test_what_the_pipeline_carries_stays_bounded_on_a_long_run():
+    data = synthetic_input((160, 96), n_frames=45, fps=30.0)
+    pipe = Pipeline()
+    sizes = []
+    for image, t_s, i in data.stream(1500):
+        pipe.process(image, t_s, i)
+        if i % 100 == 99:
+            sizes.append(bookkeeping(pipe))
+    horizon = int(pipe.config.proximity.baseline_s * data.fps) + 3
+    for s in sizes:
+        assert s["track_history_frames"] <= horizon
+        assert s["proximity_history_frames"] <= horizon
+        assert s["carried_points"] <= pipe.config.features.max_corners
+    assert sizes[-1]["track_history_frames"] == sizes[0]["track_history_frames"]
+    assert sizes[-1]["next_point_id"] < 2**62  # int64 ids cannot overflow in any flight
