@@ -105,3 +105,17 @@ def test_what_the_pipeline_carries_stays_bounded_on_a_long_run():
         assert s["carried_points"] <= pipe.config.features.max_corners
     assert sizes[-1]["track_history_frames"] == sizes[0]["track_history_frames"]
     assert sizes[-1]["next_point_id"] < 2**62  # int64 ids cannot overflow in any flight
+
+
+@pytest.mark.parametrize("thickness", [-1, 1, 2], ids=["filled", "outline", "thick"])
+def test_painted_circles_on_a_colour_image_match_opencv(thickness):
+    from looming.raster import paint_circles
+
+    rng = np.random.default_rng(7)
+    pts = (rng.random((30, 2)) * [100, 70]).astype(np.float32)
+    want = np.zeros((70, 100, 3), np.uint8)
+    for x, y in pts.astype(np.int32):
+        cv2.circle(want, (int(x), int(y)), 3, (0, 200, 255), thickness)
+    got = np.zeros((70, 100, 3), np.uint8)
+    paint_circles(got, pts, 3, (0, 200, 255), thickness=thickness)
+    np.testing.assert_array_equal(got, want)

@@ -26,6 +26,7 @@ from looming.perception.foreground import Foreground, roi_rect
 from looming.perception.grouping import bbox_of, group_points
 from looming.perception.proximity import Proximity, TrackHistory, constellation_scale
 from looming.perception.tracking import Tracking
+from looming.raster import paint_circles
 from looming.types import Cluster, FrameResult, Obstacle, Threat
 
 log = logging.getLogger(__name__)
@@ -46,44 +47,15 @@ def to_grey(image: np.ndarray) -> np.ndarray:
     raise ValueError(f"unsupported image shape {image.shape}")
 
 
-def _disc_offsets(radius_px: int) -> np.ndarray:
-    """``(K, 2) int64`` pixel offsets ``(dx, dy)`` of the filled circle OpenCV draws."""
-    stamp = np.zeros((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
-    cv2.circle(stamp, (radius_px, radius_px), radius_px, 255, -1)
-    dy, dx = np.nonzero(stamp)
-    return np.stack([dx - radius_px, dy - radius_px], axis=1).astype(np.int32)
-
-
-_DISCS: dict[int, np.ndarray] = {}
-
-
 def clear_discs(image: np.ndarray, points: np.ndarray, radius_px: int) -> None:
-    """Set to 0 the filled circle of ``radius_px`` around each point (truncated to whole
-    pixels), in place: the pixels ``cv2.circle(image, p, radius_px, 0, -1)`` would clear, for
-    all points at once.
+    """Set to 0 the filled circle of ``radius_px`` around each point, in place: the pixels
+    ``cv2.circle(image, p, radius_px, 0, -1)`` would clear, for all points at once.
 
     Args:
-        image: ``(H, W) uint8``, changed in place.
+        image: ``(H, W) uint8``, C-contiguous, changed in place.
         points: ``(N, 2) float32`` positions, px.
     """
-    if points.shape[0] == 0:
-        return
-    offs = _DISCS.get(radius_px)
-    if offs is None:
-        offs = _DISCS[radius_px] = _disc_offsets(radius_px)
-    h, w = image.shape[:2]
-    if not image.flags.c_contiguous:
-        raise ValueError("clear_discs needs a C-contiguous image")
-    centres = points.astype(np.int32)
-    xs = centres[:, None, 0] + offs[None, :, 0]
-    ys = centres[:, None, 1] + offs[None, :, 1]
-    flat = ys * w + xs
-    if (centres.min(axis=0) >= radius_px).all() and centres[:, 0].max() < w - radius_px \
-            and centres[:, 1].max() < h - radius_px:
-        image.reshape(-1)[flat.ravel()] = 0  # every disc inside: no clipping
-        return
-    inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-    image.reshape(-1)[flat[inside]] = 0
+    paint_circles(image, points, radius_px, 0)
 
 
 class Pipeline:

@@ -14,6 +14,7 @@ import math
 import cv2
 import numpy as np
 
+from looming.raster import paint_circles
 from looming.types import Command, FrameResult
 
 RED = (0, 0, 255)
@@ -49,9 +50,10 @@ def draw(image: np.ndarray, result: FrameResult, centre_width: float = 0.4) -> n
     if len(curr):
         lines = np.concatenate([prev, curr], axis=1).reshape(-1, 2, 2)
         cv2.polylines(out, list(lines), False, BLUE, 1, cv2.LINE_AA)
-        for (px, py), (cx, cy), near in zip(prev, curr, result.near, strict=True):
-            cv2.circle(out, (int(px), int(py)), 2, RED, -1)
-            cv2.circle(out, (int(cx), int(cy)), 3, RED if near else GREEN, -1 if near else 1)
+        near = result.near.astype(bool)
+        paint_circles(out, prev, 2, RED)
+        paint_circles(out, curr[near], 3, RED)
+        paint_circles(out, curr[~near], 3, GREEN, thickness=1)
 
     for ob in result.obstacles:
         x, y, bw, bh = ob.bbox_px
