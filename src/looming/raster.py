@@ -16,7 +16,7 @@ _OFFSETS: dict[tuple[int, int], np.ndarray] = {}
 
 def circle_offsets(radius_px: int, thickness: int = -1) -> np.ndarray:
     """``(K, 2) int32`` pixel offsets ``(dx, dy)`` of the circle OpenCV draws around (0, 0)
-    (``thickness`` -1 = filled)."""
+    (``thickness`` -1 = filled, 1 = outline)."""
     key = (radius_px, thickness)
     offs = _OFFSETS.get(key)
     if offs is None:
@@ -36,8 +36,11 @@ def paint_circles(image: np.ndarray, points: np.ndarray, radius_px: int,
         image: ``(H, W)`` or ``(H, W, C)``, C-contiguous; changed in place.
         points: ``(N, 2)`` positions, px (truncated to whole pixels, as ``astype(int32)``).
         value: the pixel value (a scalar, or one value per channel).
-        thickness: -1 = filled, else the outline's thickness.
+        thickness: -1 = filled, 1 = a one-pixel outline (thicker outlines are clipped
+            differently by OpenCV at the image border, so they are refused).
     """
+    if thickness not in (-1, 1):
+        raise ValueError(f"paint_circles draws filled (-1) or 1 px circles, not {thickness}")
     if points.shape[0] == 0:
         return
     if not image.flags.c_contiguous:

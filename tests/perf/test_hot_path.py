@@ -107,7 +107,7 @@ def test_what_the_pipeline_carries_stays_bounded_on_a_long_run():
     assert sizes[-1]["next_point_id"] < 2**62  # int64 ids cannot overflow in any flight
 
 
-@pytest.mark.parametrize("thickness", [-1, 1, 2], ids=["filled", "outline", "thick"])
+@pytest.mark.parametrize("thickness", [-1, 1], ids=["filled", "outline"])
 def test_painted_circles_on_a_colour_image_match_opencv(thickness):
     from looming.raster import paint_circles
 
