@@ -103,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
             if args.memory:
                 n = args.frames or 20000
                 with bar(n, label) as b:
-                    res = bench.run_memory(data, n, cfg, mode, on_frame=lambda _k: b.update(1))
-                rec = res.to_json()
+                    mem = bench.run_memory(data, n, cfg, mode, on_frame=lambda _k: b.update(1))
+                rec = mem.to_json()
                 if args.json:
                     print(json.dumps(rec))
                 else:

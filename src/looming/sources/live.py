@@ -36,12 +36,13 @@ class PacedSource(Source):
         if rate_hz <= 0:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         self._frames = frames
-        self.fps = float(rate_hz)
+        self.rate_hz = float(rate_hz)
+        self.fps = self.rate_hz
         self.length = n_frames
         self.name = f"paced@{rate_hz:g}Hz"
 
     def frames(self) -> Iterator[Frame]:
-        period = 1.0 / self.fps
+        period = 1.0 / self.rate_hz
         start = time.monotonic()
         for k, frame in enumerate(self._frames):
             delay = start + k * period - time.monotonic()
