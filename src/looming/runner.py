@@ -20,6 +20,7 @@ import numpy as np
 from looming.errors import LoomingError
 from looming.perception.pipeline import Pipeline
 from looming.sources.base import Frame, Source
+from looming.stats import StreamingPercentiles
 from looming.types import Command, FrameResult
 
 log = logging.getLogger(__name__)
@@ -57,8 +58,10 @@ class VideoWriter:
             self._writer = None
 
 
-def percentile(values: list[float], q: float) -> float:
-    return float(np.percentile(values, q)) if values else float("nan")
+def percentile(values: list[float] | StreamingPercentiles, q: float) -> float:
+    if isinstance(values, StreamingPercentiles):
+        return values.percentile(q)
+    return float(np.percentile(values, q)) if len(values) else float("nan")
 
 
 @dataclass
@@ -72,7 +75,8 @@ class RunStats:
     skipped: int = 0
     resets: int = 0
     commands: Counter[str] = field(default_factory=Counter)
-    timings: dict[str, list[float]] = field(default_factory=dict)
+    #: per stage, in constant memory (a live run can last hours): percentiles within 0.5%
+    timings: dict[str, StreamingPercentiles] = field(default_factory=dict)
     wall_s: float = 0.0
     first_approaching: dict[str, Any] | None = None
     first_avoid: dict[str, Any] | None = None
@@ -82,7 +86,9 @@ class RunStats:
         self.resets += int(result.reset and self.processed > 1)
         self.commands[result.control.command.value] += 1
         for k, v in result.timings_ms.items():
-            self.timings.setdefault(k, []).append(v)
+            if k not in self.timings:
+                self.timings[k] = StreamingPercentiles()
+            self.timings[k].add(v)
         if self.first_approaching is None:
             app = [o for o in result.obstacles if o.approaching]
             if app:
@@ -97,7 +103,7 @@ class RunStats:
                                 "threat": result.threat.as_dict()}
 
     def to_json(self) -> dict[str, Any]:
-        total = self.timings.get("total", [])
+        total = self.timings.get("total", StreamingPercentiles())
         return {
             "source": self.source,
             "mode": self.mode,
