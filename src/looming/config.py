@@ -84,13 +84,14 @@ class ForegroundConfig:
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
     model_width_px: int = param(
-        320, "the background model sees every k-th pixel of every k-th row, k the largest "
-        "whole step that leaves at least this many columns (the model is per pixel, so this is "
-        "the full model on a subset of the pixels); the mask is then closed and filtered at full "
-        "size. 320 (k=2 at 640x360, 4 at 1280x720): the foreground stage takes 1.65 instead of "
-        "4.2 ms at 640x360 and 2.9 instead of 15.2 ms at 1280x720 (bikes, one core); frames up to "
-        "639 px wide are unchanged; the looming-bottle clip upscaled to 640 px gives the same "
-        "commands, the synthetic approach at 640x360 is seen 2-7 frames later (0 = off)",
+        320, "frames at least twice this wide feed the background model every other pixel of "
+        "every other row (the model is per pixel: the full model on a quarter of the pixels); "
+        "the mask is then closed and filtered at full size. 640x360 bikes, one core: foreground "
+        "4.2 -> 1.65 ms (1280x720, side by side: 20.0 -> 6.5 ms); frames under 640 px wide are "
+        "unchanged; the "
+        "looming-bottle clip upscaled to 640 px gives the same commands, the synthetic approach "
+        "at 640x360 is seen 2-7 frames later. Steps over 2 break thin edges (synthetic 1280x720: "
+        "found at frame 53 instead of 32 with step 4), so the step is at most 2 (0 = off)",
         unit="px", lo=0, hi=100000,
     )
 

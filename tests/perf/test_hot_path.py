@@ -82,7 +82,7 @@ def test_small_frames_get_the_background_model_at_full_resolution():
 
 def test_large_frames_give_a_full_size_mask_from_the_subsampled_model():
     fg = Foreground(ForegroundConfig())
-    assert fg.model_step(1280) == 4 and fg.model_step(640) == 2 and fg.model_step(639) == 1
+    assert fg.model_step(1280) == 2 and fg.model_step(640) == 2 and fg.model_step(639) == 1
     data = synthetic_input((640, 360), n_frames=30)
     masks = [fg.process(cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for f in data.images]
     assert masks[-1].shape == (360, 640)

@@ -109,11 +109,11 @@ class Foreground(Stage):
         return self._kernel_cache
 
     def model_step(self, width_px: int) -> int:
-        """The pixel step of the background model for a region ``width_px`` wide (1 = every
-        pixel): the largest whole step leaving at least ``model_width_px`` columns."""
+        """The pixel step of the background model for a region ``width_px`` wide: 2 when it
+        is at least twice ``model_width_px``, else 1 (every pixel)."""
         if self.cfg.model_width_px <= 0 or self.cfg.downscale > 1.0:
             return 1
-        return max(1, width_px // self.cfg.model_width_px)
+        return 2 if width_px >= 2 * self.cfg.model_width_px else 1
 
     def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
         cfg = self.cfg
