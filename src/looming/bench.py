@@ -199,6 +199,7 @@ class BenchResult:
     rss_start_mb: float
     rss_end_mb: float
     peak_rss_mb: float
+    input_mb: float = 0.0
     commands: dict[str, int] = field(default_factory=dict)
     first_approaching: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -211,7 +212,9 @@ class BenchResult:
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` record: ``resolution``, ``threads``, ``stages`` (name ->
-        ``{median_ms, p99_ms, mean_ms}``), ``total``, ``fps``, features per frame and memory.
+        ``{median_ms, p99_ms, mean_ms}``), ``total``, ``fps``, features per frame and memory
+        (``memory_mb.peak_rss`` is the process's peak so far, decoded inputs included: ``input``
+        is the size of this input's decoded frames).
 
         ``total_cpu`` is the CPU time of the calling thread per frame (``time.thread_time``): on a
         busy machine it stays near the uncontended wall time when ``threads`` is 1."""
@@ -231,7 +234,8 @@ class BenchResult:
                                    "mean": round(float(feats.mean()), 1) if feats.size else 0.0,
                                    "max": int(feats.max()) if feats.size else 0},
             "tracked_per_frame": {"median": float(np.median(self.tracked)) if self.tracked else 0.0},
-            "memory_mb": {"rss_start": round(self.rss_start_mb, 1),
+            "memory_mb": {"input": round(self.input_mb, 1),
+                          "rss_start": round(self.rss_start_mb, 1),
                           "rss_end": round(self.rss_end_mb, 1),
                           "peak_rss": round(self.peak_rss_mb, 1)},
             "wall_s": round(self.wall_s, 3),
@@ -298,7 +302,8 @@ def run_bench(data: BenchInput, config: Config | None = None, mode: Mode | str =
     return BenchResult(
         input=data.name, resolution=data.size, threads=threads, mode=pipe.mode.value, frames=n,
         stages=stages, total=total, cpu=cpu, features=features, tracked=tracked, wall_s=wall,
-        rss_start_mb=rss0, rss_end_mb=rss_mb(), peak_rss_mb=peak_rss_mb(), commands=commands,
+        rss_start_mb=rss0, rss_end_mb=rss_mb(), peak_rss_mb=peak_rss_mb(),
+        input_mb=sum(im.nbytes for im in data.images) / 2**20, commands=commands,
         first_approaching=first,
     )
 
