@@ -51,6 +51,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="--live: extra busy time per frame, to show dropping instead of a backlog")
     p.add_argument("--memory", action="store_true",
                    help="long run on one pipeline: resident memory at the start and the end")
+    p.add_argument("--profile", action="store_true",
+                   help="also print where the time goes, call by call (pyinstrument; "
+                   "pip install looming[perf])")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(p)
 
@@ -95,6 +98,12 @@ def run(args: argparse.Namespace) -> int:
         return tqdm(total=total, unit="frame", desc=desc, file=sys.stderr, leave=False,
                     disable=args.no_progress or None)
 
+    profiler = None
+    if args.profile:
+        from looming.errors import require
+
+        pyinstrument = require("pyinstrument", "pyinstrument", "perf", "looming bench --profile")
+        profiler = pyinstrument.Profiler(interval=0.0005)
     rows: list[dict[str, Any]] = []
     for spec in inputs:
         for size in sizes:
@@ -128,8 +137,15 @@ def run(args: argparse.Namespace) -> int:
                     continue
                 n = args.frames or len(data.images)
                 with bar(n, f"{label} x{threads}") as b:
+                    if profiler is not None:
+                        profiler.reset()
+                        profiler.start()
                     res = bench.run_bench(data, cfg, mode, args.frames, args.warmup, threads,
                                           on_frame=lambda _k: b.update(1))
+                    if profiler is not None:
+                        profiler.stop()
+                        print(f"--- profile: {label}, {threads} thread(s)", file=sys.stderr)
+                        print(profiler.output_text(unicode=False, color=False), file=sys.stderr)
                 rec = res.to_json()
                 rows.append(rec)
                 if args.json:
