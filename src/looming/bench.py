@@ -12,7 +12,8 @@ Inputs (:func:`load_input`):
   project, searched upward; or ``$LOOMING_DATA``), 250 frames of street footage, moving camera;
 * ``synthetic``: :class:`~looming.synthetic.ApproachScene` rendered at the asked size (a textured
   object approaching a static camera from 5 m; always available);
-* ``sim:SCENARIO``: a simulator flight, when ``looming.sim`` provides ``render_flight``;
+* ``sim:SCENARIO``: a simulator flight straight ahead (scripted, so repeatable), when
+  ``looming.sim`` is installed (``looming.sim.runner.fly``);
 * anything else: a video file or an image folder (:func:`looming.sources.files.open_source`).
 
 Every result is a :class:`BenchResult`; :meth:`BenchResult.to_json` is the ``--json`` record.
@@ -105,16 +106,29 @@ def synthetic_input(size: tuple[int, int], n_frames: int = 90, fps: float = 30.0
 
 
 def _sim_input(spec: str, size: tuple[int, int], max_frames: int) -> BenchInput:
-    try:
-        from looming import sim  # noqa: F401
-        from looming.sim import render_flight  # type: ignore[attr-defined]
-    except ImportError:
-        raise LoomingError(
-            f"{spec}: the simulator (looming.sim.render_flight) is not available in this build"
-        ) from None
+    """A simulator flight straight ahead at cruise speed (a scripted policy, so the frames are
+    the same every time), run 0 with seed 0, until the collision, the goal or ``max_frames``."""
     name = spec.split(":", 1)[1] or "single-tree"
-    images, fps = render_flight(name, size=size, max_frames=max_frames)
-    return BenchInput(spec, [_resize(im, size) for im in images], float(fps))
+    try:
+        from looming.sim.runner import fly
+        from looming.sim.scenario import load
+    except ImportError as exc:
+        raise LoomingError(f"{spec}: the simulator (looming.sim) is not available: {exc}") from None
+    from looming.types import Velocity
+
+    scenario = load(name)
+    speed = float(scenario.drone.speed_mps)
+    images: list[np.ndarray] = []
+
+    def keep(image: np.ndarray, _result: object) -> None:
+        if len(images) < max_frames:
+            images.append(_resize(image, size))
+
+    fly(scenario, 0, seed=0, script=lambda _img, _t: Velocity(speed, 0.0, 0.0, 0.0),
+        on_frame=keep)
+    if not images:
+        raise SourceError(f"{spec}: the simulator delivered no frame")
+    return BenchInput(spec, images, float(scenario.camera.fps))
 
 
 def load_input(spec: str, size: tuple[int, int], max_frames: int = 300) -> BenchInput:

@@ -89,3 +89,12 @@ def test_a_bad_size_is_refused():
     with pytest.raises(SystemExit) as exc:
         main(["bench", "--size", "640by360"])
     assert exc.value.code == 2
+
+
+def test_a_simulator_input_without_the_simulator_says_so(capsys):
+    import importlib.util
+
+    if importlib.util.find_spec("looming.sim.runner") is not None:
+        pytest.skip("the simulator is installed: sim: inputs run")
+    assert main(["bench", "--no-progress", "--input", "sim:single-tree"]) == 2
+    assert "simulator" in capsys.readouterr().err
