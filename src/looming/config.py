@@ -250,6 +250,85 @@ class SafetyConfig:
 
 
 @dataclass
+class TelloConfig:
+    """DJI Tello / Tello EDU over the Tello SDK text protocol (``looming fly --vehicle tello``)."""
+
+    command_port: int = param(8889, "the drone's UDP command port (Tello SDK)", lo=1, hi=65535)
+    bind_ip: str = param("0.0.0.0", "local address the state and video sockets bind to")
+    state_port: int = param(8890, "local UDP port for state; not 8890 sends 'port' (SDK 3.0)",
+                            lo=1, hi=65535)
+    video_port: int = param(11111, "local UDP port for H.264 video; not 11111 sends 'port' (SDK 3.0)",
+                            lo=1, hi=65535)
+    rc_full_scale_mps: float = param(
+        1.0, "speed that an rc stick of 100 stands for; m/s above it are clamped (measure yours)",
+        unit="m/s", lo=0.05, hi=10.0,
+    )
+    rc_full_scale_radps: float = param(1.75, "yaw rate that an rc yaw of 100 stands for",
+                                       unit="rad/s", lo=0.05, hi=10.0)
+    rc_rate_hz: float = param(20.0, "rc set-points re-sent at this rate (keep-alive: the Tello "
+                              "lands after 15 s without a command)", unit="Hz", lo=1.0, hi=50.0)
+    response_timeout_s: float = param(7.0, "wait this long for 'ok' to a command (takeoff)",
+                                      unit="s", lo=0.1, hi=60.0)
+    link_timeout_s: float = param(1.0, "link lost when no state packet arrived for this long",
+                                  unit="s", lo=0.1, hi=30.0)
+
+
+@dataclass
+class MavlinkConfig:
+    """PX4 / ArduPilot over MAVLink 2 (``looming fly --vehicle mavlink``)."""
+
+    autopilot: str = param("auto", "autopilot dialect of modes; auto = from the heartbeat",
+                           choices=("auto", "px4", "ardupilot"))
+    frame: str = param(
+        "auto", "frame of the velocity set-points; auto = body_offset_ned (ArduPilot) or "
+        "body_ned (PX4)", choices=("auto", "body_ned", "body_offset_ned"),
+    )
+    setpoint_rate_hz: float = param(
+        20.0, "velocity set-points streamed at this rate (ArduPilot drops a guided velocity "
+        "after 3 s, PX4 leaves offboard below 2 Hz)", unit="Hz", lo=10.0, hi=100.0,
+    )
+    takeoff_alt_m: float = param(1.5, "take-off height above home", unit="m", lo=0.3, hi=50.0)
+    takeoff_timeout_s: float = param(20.0, "give up the take-off after this long", unit="s",
+                                     lo=0.5, hi=120.0)
+    heartbeat_timeout_s: float = param(2.0, "link lost when no heartbeat arrived for this long",
+                                       unit="s", lo=0.2, hi=30.0)
+    ack_timeout_s: float = param(3.0, "wait this long for a COMMAND_ACK", unit="s",
+                                 lo=0.1, hi=30.0)
+    camera_hfov_deg: float = param(
+        80.0, "horizontal field of view of the camera, spread over the 72 OBSTACLE_DISTANCE "
+        "sectors", unit="deg", lo=10.0, hi=180.0,
+    )
+    obstacle_max_cm: int = param(1000, "OBSTACLE_DISTANCE max_distance; free sectors send "
+                                 "max + 1", unit="cm", lo=10, hi=60000)
+    obstacle_min_cm: int = param(20, "OBSTACLE_DISTANCE min_distance", unit="cm", lo=1,
+                                 hi=60000)
+
+
+@dataclass
+class ArdroneConfig:
+    """Parrot AR.Drone 2.0 over AT commands, navdata and PaVE video (``--vehicle ardrone``)."""
+
+    at_port: int = param(5556, "the drone's UDP port for AT commands", lo=1, hi=65535)
+    navdata_port: int = param(5554, "the drone's UDP navdata port", lo=1, hi=65535)
+    video_port: int = param(5555, "the drone's TCP video port (PaVE-framed H.264)", lo=1,
+                            hi=65535)
+    pcmd_rate_hz: float = param(30.0, "AT*PCMD re-sent at this rate (the SDK's 30 Hz)",
+                                unit="Hz", lo=5.0, hi=100.0)
+    full_tilt_mps: float = param(
+        2.0, "speed that a full tilt (PCMD 1.0, euler_angle_max) stands for; above it is "
+        "clamped", unit="m/s", lo=0.1, hi=10.0,
+    )
+    full_vz_mps: float = param(0.7, "climb rate of PCMD gaz 1.0 (control_vz_max 700 mm/s)",
+                               unit="m/s", lo=0.1, hi=2.0)
+    full_yaw_radps: float = param(1.75, "yaw rate of PCMD yaw 1.0 (control_yaw 100 deg/s)",
+                                  unit="rad/s", lo=0.1, hi=6.0)
+    navdata_timeout_s: float = param(1.0, "link lost when no navdata arrived for this long",
+                                     unit="s", lo=0.1, hi=30.0)
+    takeoff_timeout_s: float = param(8.0, "give up the take-off when navdata does not say "
+                                     "flying within this long", unit="s", lo=0.5, hi=60.0)
+
+
+@dataclass
 class Config:
     """The whole configuration, one table per stage."""
 
@@ -261,6 +340,9 @@ class Config:
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    tello: TelloConfig = field(default_factory=TelloConfig)
+    mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)
+    ardrone: ArdroneConfig = field(default_factory=ArdroneConfig)
 
     def validate(self) -> Config:
         """Check every value against its schema; raise :class:`ConfigError` naming the key."""

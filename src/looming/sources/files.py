@@ -188,6 +188,11 @@ class LatestFrame:
             self._closed = True
             self._cond.notify_all()
 
+    @property
+    def closed(self) -> bool:
+        """No more frames will be put (frames already in it can still be taken)."""
+        return self._closed
+
     def get(self, timeout_s: float | None = None) -> Frame | None:
         """The newest frame not yet taken; ``None`` when closed (and empty) or on time-out."""
         with self._cond:

@@ -12,7 +12,8 @@ from __future__ import annotations
 import abc
 from dataclasses import dataclass
 
-from looming.types import Velocity
+from looming.sources.base import Source
+from looming.types import Obstacle, Velocity
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,19 @@ class Vehicle(abc.ABC):
     @abc.abstractmethod
     def state(self) -> VehicleState:
         """The vehicle's last known state and link health."""
+
+    def video_source(self) -> Source | None:
+        """The vehicle's own camera as a live :class:`~looming.sources.base.Source` (BGR
+        frames), or ``None`` when it has none (MAVLink: give ``--source``). Call after
+        :meth:`connect`."""
+        return None
+
+    def report_obstacles(  # noqa: B027 - optional hook
+        self, obstacles: tuple[Obstacle, ...], width_px: int, speed_mps: float
+    ) -> None:
+        """Hand the frame's obstacles to the vehicle's own avoidance (MAVLink
+        OBSTACLE_DISTANCE); ``speed_mps`` is the forward speed used to turn times to contact
+        into distances. Vehicles without such a consumer ignore it."""
 
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release the link (idempotent)."""

@@ -1,0 +1,59 @@
+"""``looming fly`` as a library call: open the vehicle and the source, fly, close.
+
+>>> fly("tello", "192.168.10.1", out_dir="flight")            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+from looming.config import Config, Mode
+from looming.control.failsafe import SafeOutput
+from looming.control.loop import FlightLoop
+from looming.errors import LoomingError
+from looming.perception.pipeline import Pipeline
+from looming.sources.files import open_source
+from looming.types import FrameResult
+from looming.vehicles.registry import make_vehicle
+
+log = logging.getLogger(__name__)
+
+
+def fly(vehicle: str, address: str, source: str | None = None, out_dir: str | Path = "flight",
+        config: Config | None = None, mode: Mode | str = Mode.PROPOSED, dry_run: bool = False,
+        duration_s: float | None = None, handle_signals: bool = True,
+        on_frame: Callable[[FrameResult, SafeOutput], None] | None = None) -> dict[str, Any]:
+    """Fly ``vehicle`` (a registry name) at ``address`` on frames from ``source`` (a video file,
+    an image folder, ``cam:N``; ``None``: the vehicle's own camera) and write ``out_dir``.
+
+    A dry run with a ``source`` does not connect to the vehicle at all; a dry run without one
+    connects only to read the vehicle's video and link health, and sends nothing.
+
+    Returns the summary (``summary.json``).
+    """
+    cfg = (config or Config()).validate()
+    pipeline = Pipeline(cfg, mode)
+    adapter = make_vehicle(vehicle, address, cfg)
+    with ExitStack() as stack:
+        connected = None
+        if not (dry_run and source is not None):
+            adapter.connect()
+            stack.callback(adapter.close)
+            connected = adapter
+        if source is not None:
+            src = open_source(source)
+        else:
+            own = adapter.video_source() if connected is not None else None
+            if own is None:
+                raise LoomingError(f"the {vehicle} vehicle has no camera of its own: give "
+                                   "--source (a stream URL, a video file or cam:N)")
+            src = own
+        stack.callback(src.close)
+        loop = FlightLoop(pipeline, src, connected, cfg, out_dir, dry_run=dry_run,
+                          duration_s=duration_s, handle_signals=handle_signals,
+                          on_frame=on_frame)
+        return loop.run()

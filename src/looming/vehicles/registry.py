@@ -1,0 +1,50 @@
+"""Vehicles by name (``looming fly --vehicle NAME``).
+
+Each entry names the adapter's module and class and the config section it takes, so that a
+vehicle's optional package is imported only when that vehicle is chosen.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+
+from looming.config import Config
+from looming.errors import LoomingError
+from looming.vehicles.base import Vehicle
+
+#: name -> (module, class, config section, one-line description)
+VEHICLES: dict[str, tuple[str, str, str, str]] = {
+    "tello": ("looming.vehicles.tello", "TelloVehicle", "tello",
+              "DJI Tello / Tello EDU (Tello SDK over UDP); ADDRESS = HOST[:PORT]"),
+    "mavlink": ("looming.vehicles.mavlink", "MavlinkVehicle", "mavlink",
+                "PX4 or ArduPilot over MAVLink 2; ADDRESS = a pymavlink connection string"),
+    "ardrone": ("looming.vehicles.ardrone", "ArdroneVehicle", "ardrone",
+                "Parrot AR.Drone 2.0 (AT commands, navdata, PaVE video); ADDRESS = HOST"),
+}
+
+
+class UnknownVehicleError(LoomingError, ValueError):
+    """A vehicle name that is not in the registry."""
+
+
+def names() -> list[str]:
+    return sorted(VEHICLES)
+
+
+def make_vehicle(name: str, address: str, config: Config | None = None) -> Vehicle:
+    """The adapter registered as ``name``, for ``address``, configured from ``config``.
+
+    Raises:
+        UnknownVehicleError: ``name`` is not registered (the message lists the valid names).
+        looming.errors.MissingDependencyError: the adapter's optional package is missing.
+    """
+    if name not in VEHICLES:
+        close = difflib.get_close_matches(name, names(), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise UnknownVehicleError(
+            f"unknown vehicle '{name}'{hint}: choose one of {', '.join(names())}")
+    module_name, class_name, section, _ = VEHICLES[name]
+    cls = getattr(importlib.import_module(module_name), class_name)
+    cfg = config or Config()
+    return cls(address, getattr(cfg, section))  # type: ignore[no-any-return]
