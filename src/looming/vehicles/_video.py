@@ -67,12 +67,17 @@ class LiveVideo(Source):
         self.name = name
         self.latest = LatestFrame()
         self._index = 0
+        self._t0: float | None = None
         self._closed = False
         self.received = 0
 
     def put(self, image: np.ndarray) -> None:
-        """A decoded BGR frame arrived (called from the video thread)."""
-        self.latest.put(Frame(image, time.monotonic(), self._index))
+        """A decoded BGR frame arrived (called from the video thread); its time is its arrival
+        time, s since the first frame."""
+        now = time.monotonic()
+        if self._t0 is None:
+            self._t0 = now
+        self.latest.put(Frame(image, now - self._t0, self._index))
         self._index += 1
         self.received += 1
 
