@@ -52,3 +52,20 @@ def tello_config():
         return cfg.validate()
 
     return make
+
+
+@pytest.fixture
+def mavlink_peer():
+    pytest.importorskip("pymavlink", reason="the MAVLink adapter needs pymavlink (looming[mavlink])")
+    from mavlink_peer import MavlinkPeer
+
+    peers: list[MavlinkPeer] = []
+
+    def make(autopilot: str = "px4") -> MavlinkPeer:
+        peer = MavlinkPeer(autopilot)
+        peers.append(peer)
+        return peer
+
+    yield make
+    for peer in peers:
+        peer.close()

@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
           f"{f['send_rate_hz']} Hz{' (dry run: nothing sent)' if f['dry_run'] else ''}")
     if f["first_fault"]:
         ff = f["first_fault"]
-        print(f"first fail-safe hover: {ff['health']} ({ff['reason']}) at t={ff['t_s']} s")
+        print(f"first fail-safe action: {ff['health']} ({ff['reason']}) at t={ff['t_s']} s")
     av = summary["first_avoid"]
     if av:
         print(f"first avoidance command: {av['command']} at frame {av['frame']} (t={av['t_s']} s)")

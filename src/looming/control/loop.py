@@ -245,7 +245,6 @@ class FlightLoop:
             with (self.out / "frames.jsonl").open("w", encoding="utf-8") as jsonl, \
                     (self.out / "sent.jsonl").open("w", encoding="utf-8") as sent_file:
                 self._sent_file = sent_file
-                frames_thread.start()
                 if self.takeoff and not self.dry_run:
                     assert self.vehicle is not None
                     log.info("taking off")
@@ -256,6 +255,9 @@ class FlightLoop:
                 self._t0 = time.monotonic()
                 with self._lock:
                     self.failsafe.started = self._t0
+                # frames from now on: a clip starts when the flight does, and a live camera's
+                # view of the take-off does not reach the pipeline
+                frames_thread.start()
                 cmd_thread.start()
                 self._main_loop(jsonl, stats)
                 cmd_thread.join()
@@ -265,7 +267,8 @@ class FlightLoop:
             if old_handler is not None:
                 signal.signal(signal.SIGTERM, old_handler)
             self.mailbox.close()
-            frames_thread.join(timeout=2.0)
+            if frames_thread.is_alive():
+                frames_thread.join(timeout=2.0)
         stats.wall_s = time.monotonic() - self._t0
         summary = stats.to_json()
         summary["flight"] = self._flight_summary()

@@ -1,0 +1,145 @@
+"""The MAVLink adapter against a pymavlink peer playing PX4 or ArduPilot on 127.0.0.1, and
+``looming fly --vehicle mavlink`` on the recorded clip."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from peerkit import wait_until
+
+from looming.config import MavlinkConfig
+from looming.types import Obstacle, Velocity
+from looming.vehicles.obstacle_distance import obstacle_distances_cm
+
+AUTOPILOTS = ["px4", "ardupilot"]
+
+
+def connected(peer, **cfg):  # type: ignore[no-untyped-def]
+    from looming.vehicles.mavlink import MavlinkVehicle
+
+    vehicle = MavlinkVehicle(peer.address, MavlinkConfig(ack_timeout_s=1.0, **cfg))
+    vehicle.connect()
+    return vehicle
+
+
+@pytest.mark.parametrize("autopilot", AUTOPILOTS)
+def test_takeoff_sequence_and_body_frame_setpoints(mavlink_peer, autopilot):
+    peer = mavlink_peer(autopilot)
+    vehicle = connected(peer)
+    try:
+        assert vehicle.state().link_ok
+        vehicle.takeoff()
+        assert vehicle.state().armed and vehicle.state().flying
+        assert vehicle.state().mode == ("OFFBOARD" if autopilot == "px4" else "GUIDED")
+        vehicle.send_velocity(Velocity(1.0, 0.5, 0.2, 0.3))  # FLU: forward, left, up, CCW
+        assert wait_until(lambda: peer.setpoints and peer.setpoints[-1].vx == 1.0, 2.0)
+        vehicle.land()
+    finally:
+        vehicle.close()
+    sp = next(s for s in peer.setpoints if s.vx == 1.0)
+    # FRD on the wire: right, down and clockwise are positive
+    assert (sp.vy, sp.vz, sp.yaw_rate) == pytest.approx((-0.5, -0.2, -0.3))
+    assert sp.frame == (8 if autopilot == "px4" else 9)  # BODY_NED / BODY_OFFSET_NED
+    assert sp.type_mask & 0b111 == 0b111 and not sp.type_mask & 0b111000  # velocity only
+    names = [c for _, c, _ in peer.commands]
+    if autopilot == "px4":  # arm, take off, stream, then OFFBOARD (refused without stream)
+        assert names[:3] == [400, 22, 176]
+        assert peer.events[0][1] == "takeoff 1.50"
+    else:                   # GUIDED, arm, take off
+        assert names[:3] == [176, 400, 22]
+        assert [c[2][6] for c in peer.commands if c[1] == 22] == [1.5]
+    assert names[-1] == 21 and peer.events[-1][1] == "land"
+    assert peer.gcs_heartbeats >= 1
+
+
+@pytest.mark.parametrize("autopilot", AUTOPILOTS)
+def test_setpoints_stream_by_themselves(mavlink_peer, autopilot):
+    """Without new commands the held set-point is streamed (>= 10 Hz configured): PX4 stays in
+    OFFBOARD and ArduPilot's 3 s guided velocity time-out never fires."""
+    peer = mavlink_peer(autopilot)
+    vehicle = connected(peer)
+    try:
+        vehicle.takeoff()
+        t0 = time.monotonic()
+        time.sleep(1.5)
+        window = [s for s in peer.setpoints if s.t >= t0]
+    finally:
+        vehicle.land()
+        vehicle.close()
+    gaps = np.diff([s.t for s in window])
+    assert len(window) >= 10 and gaps.max() < 3.0
+    assert float(np.median(gaps)) <= 0.1
+    assert not any(e in ("offboard lost", "velocity timeout") for _, e in peer.events)
+    print(f"{autopilot}: {1.0 / float(np.median(gaps)):.1f} Hz median set-point rate")
+
+
+def test_lost_heartbeat_is_a_lost_link(mavlink_peer):
+    peer = mavlink_peer("px4")
+    vehicle = connected(peer, heartbeat_timeout_s=0.3)
+    try:
+        assert vehicle.state().link_ok
+        peer.close()
+        assert wait_until(lambda: not vehicle.state().link_ok, 3.0)
+    finally:
+        vehicle.close()
+
+
+def test_refused_command_is_one_clear_error(mavlink_peer):
+    """ArduPilot refuses a take-off outside GUIDED: forcing the PX4 sequence on it fails with
+    the refusal named."""
+    from looming.vehicles._link import VehicleError
+
+    peer = mavlink_peer("ardupilot")
+    vehicle = connected(peer, autopilot="px4")
+    try:
+        with pytest.raises(VehicleError, match="refused to take off"):
+            vehicle.takeoff()
+    finally:
+        vehicle.close()
+
+
+def test_obstacle_distance_mapping():
+    w = 640
+    right = Obstacle((400, 100, 100, 80), (450.0, 140.0), 30, ttc_s=2.0, approaching=True,
+                     threat=1.0)
+    left_flow = Obstacle((0, 100, 60, 80), (30.0, 140.0), 10, near=True, threat=0.5)
+    harmless = Obstacle((300, 100, 40, 40), (320.0, 120.0), 10, threat=0.0)
+    d = obstacle_distances_cm([right, left_flow, harmless], w, 80.0, 1.0, 20, 1000)
+    assert d.shape == (72,) and d.dtype == np.uint16
+    assert set(d[:36]) == {500, 1001} and d[0] == 500      # flow cue: max * (1 - threat)
+    assert set(d[36:]) == {200, 1001} and 200 in d[50:60]   # 2 s * 1 m/s = 200 cm, right side
+    assert d[33:39].tolist() == [1001] * 6                  # centre free: harmless ignored
+
+
+@pytest.mark.parametrize("autopilot", AUTOPILOTS)
+def test_fly_mavlink_on_the_bottle_clip(mavlink_peer, clip, tmp_path, autopilot):
+    from looming._cli.main import main
+
+    peer = mavlink_peer(autopilot)
+    out = tmp_path / "flight"
+    code = main(["fly", "--vehicle", "mavlink", "--connect", peer.address,
+                 "--source", str(clip), "--out", str(out), "--no-progress",
+                 "--set", "mavlink.ack_timeout_s=1.0"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["flight"]["land_reason"] == "end of the source"
+    sp = peer.setpoints
+    first_forward = next(i for i, s in enumerate(sp) if s.vx > 0.5 and s.vy == 0)
+    first_turn = next(i for i, s in enumerate(sp) if s.vy != 0)
+    assert first_forward < first_turn                     # forward first, then away
+    assert not any(e in ("offboard lost", "velocity timeout") for _, e in peer.events)
+    assert peer.events[-1][1] == "land"
+    # the obstacles went out as OBSTACLE_DISTANCE: 72 sectors, some occupied near the end
+    assert peer.obstacles
+    msg = peer.obstacles[-1][1]
+    assert len(msg.distances) == 72 and msg.frame == 12
+    assert any(min(o.distances) <= o.max_distance for _, o in peer.obstacles)
+    t = np.array([s.t for s in sp if s.t >= sp[first_forward].t])
+    rate = 1.0 / float(np.median(np.diff(t)))
+    occupied = sum(min(o.distances) <= o.max_distance for _, o in peer.obstacles)
+    print(f"{autopilot}: {len(sp)} set-points, median {rate:.1f} Hz; "
+          f"first avoid at frame {summary['first_avoid']['frame']}; "
+          f"{len(peer.obstacles)} OBSTACLE_DISTANCE, {occupied} with an obstacle")
