@@ -69,3 +69,20 @@ def mavlink_peer():
     yield make
     for peer in peers:
         peer.close()
+
+
+@pytest.fixture
+def ardrone_peer():
+    pytest.importorskip("av", reason="the AR.Drone adapter decodes H.264 with PyAV (looming[ardrone])")
+    from ardrone_peer import ArdronePeer
+
+    peers: list[ArdronePeer] = []
+
+    def make(*args, **kwargs):  # type: ignore[no-untyped-def]
+        peer = ArdronePeer(*args, **kwargs)
+        peers.append(peer)
+        return peer
+
+    yield make
+    for peer in peers:
+        peer.close()

@@ -18,9 +18,8 @@ import time
 from dataclasses import dataclass
 
 os.environ["MAVLINK20"] = "1"
-from pymavlink import mavutil  # noqa: E402
-
 from peerkit import free_port  # noqa: E402
+from pymavlink import mavutil  # noqa: E402
 
 m = mavutil.mavlink
 PX4_OFFBOARD = 6 << 16

@@ -57,7 +57,7 @@ def fly(source: Source, cfg, peer, out: Path, **kwargs):  # type: ignore[no-unty
 def test_stale_frames_hover_at_once_then_land(tello_peer, tello_config, tmp_path):
     cfg = tello_config(stale_after_s=0.3, land_after_s=0.8)
     peer = tello_peer()
-    source = ScriptedSource([*texture_frames(20), None], pause_s=3.0)
+    source = ScriptedSource([*texture_frames(20), None], pause_s=1.8)
     summary, frames, sent = fly(source, cfg, peer, tmp_path)
 
     assert summary["flight"]["land_reason"].startswith("newest frame is")

@@ -104,6 +104,7 @@ def test_no_tello_is_one_clear_error(tello_config):
 
     cfg = tello_config()
     vehicle = TelloVehicle(f"127.0.0.1:{free_port()}", cfg.tello)
+    vehicle.CONNECT_TIMEOUT_S = 0.2
     with pytest.raises(LoomingError, match="no Tello answered"):
         vehicle.connect()
 

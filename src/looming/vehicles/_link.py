@@ -29,6 +29,13 @@ from looming.vehicles.base import Vehicle
 log = logging.getLogger(__name__)
 
 
+def next_due(due_s: float, period_s: float, now_s: float) -> float:
+    """The next time a periodic message is due: on a fixed grid (no drift from the polling
+    granularity), skipping ahead when more than a period was missed."""
+    due_s += period_s
+    return now_s + period_s if due_s < now_s - period_s else due_s
+
+
 class VehicleError(LoomingError):
     """The vehicle did not answer or refused a command."""
 

@@ -29,7 +29,7 @@ from typing import Any
 from looming.config import MavlinkConfig
 from looming.errors import LoomingError, require
 from looming.types import Obstacle
-from looming.vehicles._link import LinkedVehicle, VehicleError
+from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
 from looming.vehicles.base import VehicleState
 from looming.vehicles.obstacle_distance import SECTORS, obstacle_distances_cm
 
@@ -185,7 +185,8 @@ class MavlinkVehicle(LinkedVehicle):
                 v.vx_mps, -v.vy_mps, -v.vz_mps,  # FLU -> FRD
                 0.0, 0.0, 0.0, 0.0, -v.yaw_rate_radps)
             self.sent_setpoints += 1
-            self._next_setpoint = now + 1.0 / self.cfg.setpoint_rate_hz
+            self._next_setpoint = next_due(self._next_setpoint, 1.0 / self.cfg.setpoint_rate_hz,
+                                           now)
         if self._pending_obstacles is not None:
             self._send_obstacles(self._pending_obstacles, now)
             self._pending_obstacles = None

@@ -34,7 +34,7 @@ from looming.config import TelloConfig
 from looming.errors import LoomingError, require
 from looming.sources.base import Source
 from looming.types import Velocity
-from looming.vehicles._link import LinkedVehicle, VehicleError
+from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
 from looming.vehicles._video import H264Decoder, LiveVideo
 from looming.vehicles.base import VehicleState
 
@@ -88,8 +88,9 @@ class TelloVehicle(LinkedVehicle):
     """A Tello at ``address`` (``HOST[:PORT]``, default ``192.168.10.1:8889``)."""
 
     name = "tello"
-    #: retries of the first ``command`` (UDP may drop it).
+    #: tries of the first ``command`` (UDP may drop it), and the wait for each, s.
     CONNECT_RETRIES = 3
+    CONNECT_TIMEOUT_S = 2.0
 
     def __init__(self, address: str = DEFAULT_HOST, config: TelloConfig | None = None) -> None:
         super().__init__()
@@ -128,7 +129,8 @@ class TelloVehicle(LinkedVehicle):
         self._start_link("tello")
         try:
             for _ in range(self.CONNECT_RETRIES):
-                reply = self._call(lambda: self._command("command", 2.0), 5.0)
+                reply = self._call(lambda: self._command("command", self.CONNECT_TIMEOUT_S),
+                                   self.CONNECT_TIMEOUT_S + 3.0)
                 if reply == "ok":
                     break
             else:
@@ -182,7 +184,7 @@ class TelloVehicle(LinkedVehicle):
             a, b, c, d = rc_values(self.current_setpoint(now), self.cfg)
             self._cmd.sendto(f"rc {a} {b} {c} {d}".encode("ascii"), (self.host, self.port))
             self.rc_sent += 1
-            self._next_rc = now + 1.0 / self.cfg.rc_rate_hz
+            self._next_rc = next_due(self._next_rc, 1.0 / self.cfg.rc_rate_hz, now)
 
     def _read_video(self) -> None:
         decoder = H264Decoder("tello", "Tello video")
