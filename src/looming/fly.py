@@ -38,6 +38,9 @@ def fly(vehicle: str, address: str, source: str | None = None, out_dir: str | Pa
     cfg = (config or Config()).validate()
     pipeline = Pipeline(cfg, mode)
     adapter = make_vehicle(vehicle, address, cfg)
+    if source is None and not adapter.has_camera:
+        raise LoomingError(f"the {vehicle} vehicle has no camera of its own: give --source "
+                           "(a stream URL, a video file or cam:N)")
     with ExitStack() as stack:
         connected = None
         if not (dry_run and source is not None):
@@ -47,10 +50,9 @@ def fly(vehicle: str, address: str, source: str | None = None, out_dir: str | Pa
         if source is not None:
             src = open_source(source)
         else:
-            own = adapter.video_source() if connected is not None else None
+            own = adapter.video_source()
             if own is None:
-                raise LoomingError(f"the {vehicle} vehicle has no camera of its own: give "
-                                   "--source (a stream URL, a video file or cam:N)")
+                raise LoomingError(f"the {vehicle} vehicle's video did not open")
             src = own
         stack.callback(src.close)
         loop = FlightLoop(pipeline, src, connected, cfg, out_dir, dry_run=dry_run,

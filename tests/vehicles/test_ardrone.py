@@ -117,7 +117,7 @@ def test_lost_navdata_is_a_lost_link(ardrone_peer):
 def test_fly_ardrone_on_the_bottle_clip(ardrone_peer, clip, tmp_path):
     from looming._cli.main import main
 
-    frames, fps = read_clip(clip)
+    frames, fps = read_clip(clip, max_frames=75)  # 2.5 s: the bottle is avoided from ~1.2 s
     h, w = frames[0].shape[:2]
     peer = ardrone_peer(encode_h264(frames, fps), (w, h), fps)
     out = tmp_path / "flight"

@@ -179,3 +179,24 @@ def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
     assert f"landed: {reason}" in out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["flight"]["land_reason"] == reason
+
+
+def test_cli_dry_run_with_a_source_needs_no_drone(tmp_path):
+    """``looming fly --dry-run --source ...`` connects to nothing and logs what it would send."""
+    import cv2
+
+    from looming._cli.main import main
+
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i, img in enumerate(texture_frames(20)):
+        cv2.imwrite(str(folder / f"f{i:03d}.png"), img)
+    out = tmp_path / "out"
+    assert main(["fly", "--vehicle", "tello", "--connect", "127.0.0.1:16998", "--dry-run",
+                 "--source", str(folder), "--out", str(out), "--no-progress"]) == 0
+    sent = read_jsonl(out / "sent.jsonl")
+    frames = read_jsonl(out / "frames.jsonl")
+    assert len(frames) == 20 and all("sent" in r for r in frames)
+    assert all(r["dry_run"] for r in sent) and sent[-1]["command"] == "land"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["flight"]["vehicle"] is None and summary["flight"]["dry_run"]

@@ -64,7 +64,7 @@ def test_setpoints_stream_by_themselves(mavlink_peer, autopilot):
     try:
         vehicle.takeoff()
         t0 = time.monotonic()
-        time.sleep(1.5)
+        time.sleep(1.0)
         window = [s for s in peer.setpoints if s.t >= t0]
     finally:
         vehicle.land()
@@ -121,11 +121,11 @@ def test_fly_mavlink_on_the_bottle_clip(mavlink_peer, clip, tmp_path, autopilot)
     peer = mavlink_peer(autopilot)
     out = tmp_path / "flight"
     code = main(["fly", "--vehicle", "mavlink", "--connect", peer.address,
-                 "--source", str(clip), "--out", str(out), "--no-progress",
+                 "--source", str(clip), "--out", str(out), "--no-progress", "--duration", "2.5",
                  "--set", "mavlink.ack_timeout_s=1.0"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["flight"]["land_reason"] == "end of the source"
+    assert summary["flight"]["land_reason"] == "flight time of 2.5 s reached"
     sp = peer.setpoints
     first_forward = next(i for i, s in enumerate(sp) if s.vx > 0.5 and s.vy == 0)
     first_turn = next(i for i, s in enumerate(sp) if s.vy != 0)
@@ -143,3 +143,21 @@ def test_fly_mavlink_on_the_bottle_clip(mavlink_peer, clip, tmp_path, autopilot)
     print(f"{autopilot}: {len(sp)} set-points, median {rate:.1f} Hz; "
           f"first avoid at frame {summary['first_avoid']['frame']}; "
           f"{len(peer.obstacles)} OBSTACLE_DISTANCE, {occupied} with an obstacle")
+
+
+def test_fly_mavlink_needs_a_source(capsys):
+    from looming._cli.main import main
+
+    assert main(["fly", "--vehicle", "mavlink", "--connect", "udpin:127.0.0.1:16999"]) == 2
+    assert "no camera of its own: give --source" in capsys.readouterr().err
+
+
+def test_unknown_vehicle_lists_the_valid_ones(capsys):
+    from looming._cli.main import main
+    from looming.vehicles.registry import UnknownVehicleError, make_vehicle
+
+    with pytest.raises(ValueError, match="choose one of ardrone, mavlink, tello"):
+        make_vehicle("crazyflie", "x")
+    assert issubclass(UnknownVehicleError, ValueError)
+    assert main(["fly", "--vehicle", "telo", "--connect", "x", "--dry-run"]) == 2
+    assert "did you mean 'tello'" in capsys.readouterr().err

@@ -54,8 +54,8 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     f = summary["flight"]
     print(f"{summary['processed']} frames ({f['dropped_frames']} dropped by latest-frame, "
-          f"{f['perception_errors']} pipeline errors); sent {f['sent']} at "
-          f"{f['send_rate_hz']} Hz{' (dry run: nothing sent)' if f['dry_run'] else ''}")
+          f"{f['perception_errors']} pipeline errors); sent {f['sent']} (re-sent at "
+          f"{f['command_rate_hz']} Hz){' (dry run: nothing sent)' if f['dry_run'] else ''}")
     if f["first_fault"]:
         ff = f["first_fault"]
         print(f"first fail-safe action: {ff['health']} ({ff['reason']}) at t={ff['t_s']} s")

@@ -93,6 +93,7 @@ class FlightLoop:
         self.sent_counts: Counter[str] = Counter()
         self.health_counts: Counter[str] = Counter()
         self.sent_times: list[float] = []
+        self.tick_times: list[float] = []
         self.perception_errors = 0
         self.first_hover: dict[str, Any] | None = None
         self.land_reason = ""
@@ -161,6 +162,7 @@ class FlightLoop:
             while True:
                 safe = self._decide()
                 self._send(safe)
+                self.tick_times.append(time.monotonic())
                 if safe.health is Health.LANDING:
                     self._land(safe.reason)
                     return
@@ -296,14 +298,15 @@ class FlightLoop:
                 self.stop("Ctrl-C")
 
     def _flight_summary(self) -> dict[str, Any]:
-        times = self.sent_times
+        times = self.tick_times
         rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else None
         return {
             "vehicle": getattr(self.vehicle, "name", None),
             "dry_run": self.dry_run,
             "sent": dict(self.sent_counts),
             "health": dict(self.health_counts),
-            "send_rate_hz": round(rate, 2) if rate else None,
+            "sends": len(self.sent_times),
+            "command_rate_hz": round(rate, 2) if rate else None,
             "perception_errors": self.perception_errors,
             "dropped_frames": self.mailbox.dropped,
             "first_fault": self.first_hover,

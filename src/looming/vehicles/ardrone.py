@@ -123,6 +123,7 @@ class ArdroneVehicle(LinkedVehicle):
     """An AR.Drone 2.0 at ``address`` (its IP, default ``192.168.1.1``; ports from the config)."""
 
     name = "ardrone"
+    has_camera = True
     #: wait this long for the first navdata on connect, s.
     CONNECT_TIMEOUT_S = 3.0
 

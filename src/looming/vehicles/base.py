@@ -42,6 +42,8 @@ class Vehicle(abc.ABC):
 
     #: registry name (``looming fly --vehicle NAME``).
     name: str = "vehicle"
+    #: the vehicle streams its own camera (:meth:`video_source`).
+    has_camera: bool = False
 
     @abc.abstractmethod
     def connect(self) -> None:

@@ -88,6 +88,7 @@ class TelloVehicle(LinkedVehicle):
     """A Tello at ``address`` (``HOST[:PORT]``, default ``192.168.10.1:8889``)."""
 
     name = "tello"
+    has_camera = True
     #: tries of the first ``command`` (UDP may drop it), and the wait for each, s.
     CONNECT_RETRIES = 3
     CONNECT_TIMEOUT_S = 2.0
