@@ -254,7 +254,6 @@ class TelloConfig:
     """DJI Tello / Tello EDU over the Tello SDK text protocol (``looming fly --vehicle tello``)."""
 
     command_port: int = param(8889, "the drone's UDP command port (Tello SDK)", lo=1, hi=65535)
-    bind_ip: str = param("0.0.0.0", "local address the state and video sockets bind to")
     state_port: int = param(8890, "local UDP port for state; not 8890 sends 'port' (SDK 3.0)",
                             lo=1, hi=65535)
     video_port: int = param(11111, "local UDP port for H.264 video; not 11111 sends 'port' (SDK 3.0)",

@@ -43,7 +43,6 @@ def tello_config():
 
     def make(**safety):  # type: ignore[no-untyped-def]
         cfg = Config()
-        cfg.tello.bind_ip = "127.0.0.1"
         cfg.tello.state_port = free_port()
         cfg.tello.video_port = free_port()
         cfg.tello.response_timeout_s = 1.0

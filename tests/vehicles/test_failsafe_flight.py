@@ -163,7 +163,7 @@ def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
         cv2.imwrite(str(folder / f"f{i:04d}.png"), img)
     cmd = [sys.executable, "-m", "looming", "fly", "--vehicle", "tello", "--connect",
            peer.address, "--source", str(folder), "--out", str(tmp_path / "out"),
-           "--no-progress", "--set", "tello.bind_ip=127.0.0.1",
+           "--no-progress",
            "--set", f"tello.state_port={cfg.tello.state_port}",
            "--set", f"tello.video_port={cfg.tello.video_port}"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

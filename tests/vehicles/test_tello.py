@@ -120,8 +120,7 @@ def test_fly_tello_on_the_bottle_clip(tello_peer, tello_config, clip, tmp_path):
     cfg = tello_config()
     out = tmp_path / "flight"
     code = main(["fly", "--vehicle", "tello", "--connect", peer.address, "--out", str(out),
-                 "--no-progress", "--set", "tello.bind_ip=127.0.0.1",
-                 "--set", f"tello.state_port={cfg.tello.state_port}",
+                 "--no-progress", "--set", f"tello.state_port={cfg.tello.state_port}",
                  "--set", f"tello.video_port={cfg.tello.video_port}",
                  "--set", "safety.land_after_s=0.5"])
     assert code == 0

@@ -15,6 +15,7 @@ renewing it (hung, crashed), the vehicle stops instead of flying on.
 from __future__ import annotations
 
 import abc
+import ipaddress
 import logging
 import queue
 import threading
@@ -27,6 +28,15 @@ from looming.types import Velocity
 from looming.vehicles.base import Vehicle
 
 log = logging.getLogger(__name__)
+
+
+def bind_address(host: str) -> str:
+    """Where our sockets listen: loopback for a vehicle on this machine (a simulator, a test peer),
+    every interface otherwise (it answers from its own network)."""
+    try:
+        return "127.0.0.1" if ipaddress.ip_address(host).is_loopback else "0.0.0.0"
+    except ValueError:
+        return "0.0.0.0"
 
 
 def next_due(due_s: float, period_s: float, now_s: float) -> float:

@@ -35,7 +35,7 @@ from looming.config import ArdroneConfig
 from looming.errors import LoomingError, require
 from looming.sources.base import Source
 from looming.types import Velocity
-from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
+from looming.vehicles._link import LinkedVehicle, VehicleError, bind_address, next_due
 from looming.vehicles._video import H264Decoder, LiveVideo
 from looming.vehicles.base import VehicleState
 
@@ -164,7 +164,7 @@ class ArdroneVehicle(LinkedVehicle):
         try:
             self._at = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._nav = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._nav.bind(("", 0))
+            self._nav.bind((bind_address(self.host), 0))
         except OSError as exc:
             self.close()
             raise LoomingError(f"cannot open the AR.Drone sockets: {exc.strerror}") from None

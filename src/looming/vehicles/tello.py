@@ -34,7 +34,7 @@ from looming.config import TelloConfig
 from looming.errors import LoomingError, require
 from looming.sources.base import Source
 from looming.types import Velocity
-from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
+from looming.vehicles._link import LinkedVehicle, VehicleError, bind_address, next_due
 from looming.vehicles._video import H264Decoder, LiveVideo
 from looming.vehicles.base import VehicleState
 
@@ -114,17 +114,18 @@ class TelloVehicle(LinkedVehicle):
     def connect(self) -> None:
         require("av", "av", "tello", "Tello video")
         cfg = self.cfg
+        bind_ip = bind_address(self.host)
         try:
             self._cmd = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._cmd.bind((cfg.bind_ip, 0))
+            self._cmd.bind((bind_ip, 0))
             self._state_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._state_sock.bind((cfg.bind_ip, cfg.state_port))
+            self._state_sock.bind((bind_ip, cfg.state_port))
             self._video_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._video_sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
-            self._video_sock.bind((cfg.bind_ip, cfg.video_port))
+            self._video_sock.bind((bind_ip, cfg.video_port))
         except OSError as exc:
             self.close()
-            raise LoomingError(f"cannot open the Tello sockets on {cfg.bind_ip} (state port "
+            raise LoomingError(f"cannot open the Tello sockets on {bind_ip} (state port "
                                f"{cfg.state_port}, video port {cfg.video_port}): {exc.strerror}; "
                                "set tello.state_port / tello.video_port") from None
         self._start_link("tello")
