@@ -62,8 +62,9 @@ def test_keep_alive_and_setpoint_timeout(tello_peer, tello_config):
     gaps = np.diff([t for t, _ in rc])
     assert len(rc) >= 15 and gaps.max() < 1.0
     values = [v for _, v in rc]
-    assert values[0] == (0, 60, 0, 0)
-    assert values[-1] == (0, 0, 0, 0)  # the stale set-point became hover
+    last_forward = max(i for i, v in enumerate(values) if v == (0, 60, 0, 0))
+    after = values[last_forward + 1:]
+    assert len(after) >= 5 and set(after) == {(0, 0, 0, 0)}  # the stale set-point became hover
     assert "auto-land" not in peer.names()
 
 

@@ -9,7 +9,7 @@
   limits) and, twice a second or when navdata reports a communication problem, ``AT*COMWDG``.
 * **navdata**, UDP ``navdata_port`` (5554): we send ``01 00 00 00`` to start (and every second
   as a keep-alive), then ask for demo navdata (``AT*CONFIG=..,"general:navdata_demo","TRUE"``).
-  Packets start with ``0x55667788``, the state word (bit 0 flying, bit 30 communication
+  Packets start with ``0x55667788`` (or ``0x55667789``), the state word (bit 0 flying, bit 30 communication
   watchdog, bit 31 emergency), then options (tag 0: demo: control state, battery %, angles,
   altitude mm, speeds); the checksum option (tag 0xFFFF) is verified.
 * **video**, TCP ``video_port`` (5555): H.264 frames, each behind a 64-byte PaVE header
@@ -45,7 +45,7 @@ DEFAULT_HOST = "192.168.1.1"
 REF_BASE = (1 << 18) | (1 << 20) | (1 << 22) | (1 << 24) | (1 << 28)  # 290717696: always set
 REF_TAKEOFF = 1 << 9
 REF_EMERGENCY = 1 << 8
-NAVDATA_HEADER = 0x55667788
+NAVDATA_HEADERS = (0x55667788, 0x55667789)  # the second from later firmware
 STATE_FLYING = 1 << 0
 STATE_COM_WATCHDOG = 1 << 30
 STATE_EMERGENCY = 1 << 31
@@ -100,7 +100,7 @@ def parse_navdata(data: bytes) -> Navdata | None:
     if len(data) < 16:
         return None
     header, state, sequence, _vision = struct.unpack_from("<IIII", data, 0)
-    if header != NAVDATA_HEADER:
+    if header not in NAVDATA_HEADERS:
         return None
     offset, nav = 16, Navdata(state, sequence)
     while offset + 4 <= len(data):
@@ -178,7 +178,7 @@ class ArdroneVehicle(LinkedVehicle):
                                "this computer on the drone's Wi-Fi?)")
         self._call(lambda: self._pending.extend([
             self._at_command("CONFIG", '"general:navdata_demo"', '"TRUE"'),
-            self._at_command("CTRL", 0)]), 2.0)
+            self._at_command("CTRL", 5, 0)]), 2.0)  # ACK_CONTROL_MODE: clear the ack bit
         try:
             self._video_sock = socket.create_connection((self.host, cfg.video_port), timeout=3.0)
         except OSError as exc:
