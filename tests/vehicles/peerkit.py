@@ -102,3 +102,13 @@ def wait_until(predicate, timeout_s: float, step_s: float = 0.01) -> bool:  # ty
             return True
         time.sleep(step_s)
     return bool(predicate())
+
+
+def write_frames(folder: Path, n: int, seed: int = 0) -> Path:
+    """``n`` texture frames as PNG files in ``folder`` (an image-folder source)."""
+    import cv2
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for i, img in enumerate(texture_frames(n, seed=seed)):
+        cv2.imwrite(str(folder / f"f{i:04d}.png"), img)
+    return folder

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from peerkit import texture_frames
+from peerkit import texture_frames, write_frames
 
 from looming.control.loop import FlightLoop
 from looming.perception.pipeline import Pipeline
@@ -155,12 +155,7 @@ def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
 
     cfg = tello_config()
     peer = tello_peer()
-    folder = tmp_path / "frames"
-    folder.mkdir()
-    import cv2
-
-    for i, img in enumerate(texture_frames(450)):  # 15 s at 30 fps: longer than the test
-        cv2.imwrite(str(folder / f"f{i:04d}.png"), img)
+    folder = write_frames(tmp_path / "frames", 450)  # 15 s at 30 fps: longer than the test
     cmd = [sys.executable, "-m", "looming", "fly", "--vehicle", "tello", "--connect",
            peer.address, "--source", str(folder), "--out", str(tmp_path / "out"),
            "--no-progress",
@@ -183,14 +178,9 @@ def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
 
 def test_cli_dry_run_with_a_source_needs_no_drone(tmp_path):
     """``looming fly --dry-run --source ...`` connects to nothing and logs what it would send."""
-    import cv2
-
     from looming._cli.main import main
 
-    folder = tmp_path / "frames"
-    folder.mkdir()
-    for i, img in enumerate(texture_frames(20)):
-        cv2.imwrite(str(folder / f"f{i:03d}.png"), img)
+    folder = write_frames(tmp_path / "frames", 20)
     out = tmp_path / "out"
     assert main(["fly", "--vehicle", "tello", "--connect", "127.0.0.1:16998", "--dry-run",
                  "--source", str(folder), "--out", str(out), "--no-progress"]) == 0

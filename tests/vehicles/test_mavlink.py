@@ -161,3 +161,20 @@ def test_unknown_vehicle_lists_the_valid_ones(capsys):
     assert issubclass(UnknownVehicleError, ValueError)
     assert main(["fly", "--vehicle", "telo", "--connect", "x", "--dry-run"]) == 2
     assert "did you mean 'tello'" in capsys.readouterr().err
+
+
+def test_failed_takeoff_lands_and_reports(mavlink_peer, tmp_path):
+    """A take-off the autopilot refuses (the PX4 sequence forced on ArduPilot) is reported as
+    one clear error, and a land command follows (the vehicle may already be armed)."""
+    from peerkit import write_frames
+
+    from looming._cli.main import main
+
+    peer = mavlink_peer("ardupilot")
+    frames = write_frames(tmp_path / "frames", 10)
+    code = main(["fly", "--vehicle", "mavlink", "--connect", peer.address, "--source",
+                 str(frames), "--out", str(tmp_path / "out"), "--no-progress",
+                 "--set", "mavlink.autopilot=px4", "--set", "mavlink.ack_timeout_s=1.0"])
+    assert code == 2
+    assert [c for _, c, _ in peer.commands][-1] == 21  # NAV_LAND after the refused take-off
+    assert peer.events[-1][1] == "land"

@@ -254,6 +254,11 @@ class FlightLoop:
                         self.vehicle.takeoff()
                     except KeyboardInterrupt:
                         self.stop("Ctrl-C during take-off")
+                    except Exception:
+                        # it may be partly up (armed, climbing): bring it down, then report
+                        log.error("take-off failed: landing")
+                        self._land("take-off failed")
+                        raise
                 self._t0 = time.monotonic()
                 with self._lock:
                     self.failsafe.started = self._t0
