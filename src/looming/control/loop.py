@@ -89,6 +89,7 @@ class FlightLoop:
         self._done = threading.Event()         # the command thread has landed / finished
         self._t0 = time.monotonic()
         self._last_frame_index = -1
+        self._arrivals: dict[int, float] = {}   # frame index -> monotonic arrival time
         self._sent_file: IO[str] | None = None
         self.sent_counts: Counter[str] = Counter()
         self.health_counts: Counter[str] = Counter()
@@ -183,6 +184,8 @@ class FlightLoop:
                     break
                 if self.pace and not self.source.live:
                     time.sleep(max(0.0, start + frame.t_s - time.monotonic()))
+                self._arrivals[frame.index] = time.monotonic()
+                self._arrivals.pop(frame.index - 16, None)  # frames dropped unseen
                 self.mailbox.put(frame)
         except Exception as exc:
             log.exception("the source failed")
@@ -267,7 +270,11 @@ class FlightLoop:
                 frames_thread.start()
                 cmd_thread.start()
                 self._main_loop(jsonl, stats)
-                cmd_thread.join()
+                while cmd_thread.is_alive():  # landing; a second Ctrl-C does not abandon it
+                    try:
+                        cmd_thread.join(0.1)
+                    except KeyboardInterrupt:
+                        self.stop("Ctrl-C")
                 self._sent_file = None
         finally:
             self.stop("flight ended")
@@ -290,7 +297,6 @@ class FlightLoop:
                 if self.duration_s is not None and time.monotonic() - self._t0 >= self.duration_s:
                     self.stop(f"flight time of {self.duration_s:g} s reached")
                 frame = self.mailbox.get(timeout_s=poll_s)
-                arrived = time.monotonic()
                 if frame is None:
                     if self.mailbox.closed:
                         self.stop(self._source_error or "end of the source")
@@ -298,6 +304,8 @@ class FlightLoop:
                     continue
                 if self._stop_reason:
                     continue
+                # its age counts from when it arrived, not from when the pipeline got to it
+                arrived = self._arrivals.pop(frame.index, time.monotonic())
                 self._process(frame, arrived, jsonl, stats)
             except KeyboardInterrupt:
                 self.stop("Ctrl-C")
