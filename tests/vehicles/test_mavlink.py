@@ -178,3 +178,57 @@ def test_failed_takeoff_lands_and_reports(mavlink_peer, tmp_path):
     assert code == 2
     assert [c for _, c, _ in peer.commands][-1] == 21  # NAV_LAND after the refused take-off
     assert peer.events[-1][1] == "land"
+
+
+def test_video_from_a_stream_url(clip, tmp_path):
+    """A MAVLink vehicle's video comes from a separate source, such as a stream URL: here the
+    clip as an H.264 MPEG-TS stream served over HTTP on 127.0.0.1, read live by FFmpeg."""
+    import functools
+    import http.server
+    import socket
+    import threading
+
+    import av
+    from peerkit import free_port, read_clip
+
+    from looming.sources.files import open_source
+
+    frames, fps = read_clip(clip, max_frames=30)
+    with av.open(str(tmp_path / "clip.ts"), "w", format="mpegts") as ts:
+        stream = ts.add_stream("libx264", rate=30)
+        stream.width, stream.height, stream.pix_fmt = 320, 568, "yuv420p"
+        for img in frames:
+            ts.mux(stream.encode(av.VideoFrame.from_ndarray(img, format="bgr24")))
+        ts.mux(stream.encode(None))
+    port = free_port(socket.SOCK_STREAM)
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp_path))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", port), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        source = open_source(f"http://127.0.0.1:{port}/clip.ts")
+        try:
+            assert source.live
+            frame = next(iter(source.frames()))
+            assert frame.image is not None and frame.image.shape[2] == 3
+        finally:
+            source.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.mark.parametrize(("vehicle", "module", "extra"),
+                         [("tello", "av", "tello"), ("ardrone", "av", "ardrone"),
+                          ("mavlink", "pymavlink.mavutil", "mavlink")])
+def test_missing_package_is_one_sentence(monkeypatch, capsys, tmp_path, vehicle, module, extra):
+    """Without the vehicle's optional package: one sentence naming the extra, exit 2."""
+    import sys
+
+    from looming._cli.main import main
+
+    monkeypatch.setitem(sys.modules, module, None)  # import of it now fails
+    frames = __import__("peerkit").write_frames(tmp_path / "f", 3)
+    assert main(["fly", "--vehicle", vehicle, "--connect", "127.0.0.1:16997", "--source",
+                 str(frames), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith(f"run  pip install 'looming[{extra}]'")

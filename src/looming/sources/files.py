@@ -204,7 +204,8 @@ class LatestFrame:
 
 
 def open_source(spec: str, **kwargs: object) -> Source:
-    """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a ROS
+    """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
+    stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
     bag / MCAP file (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
     camera, made in code)."""
     if spec == "synthetic" or spec.startswith("synthetic:"):
@@ -215,6 +216,8 @@ def open_source(spec: str, **kwargs: object) -> Source:
     if spec.startswith("cam:"):
         dev = spec[4:]
         return CameraSource(int(dev) if dev.isdigit() else dev)
+    if re.match(r"^(rtsp|rtsps|rtmp|http|https|udp|tcp|srt)://", spec):
+        return CameraSource(spec)  # a network stream (a drone's video), read by FFmpeg, live
     path = Path(spec)
     if path.is_dir() and not _is_ros2_bag_dir(path):
         return ImageFolderSource(path)
