@@ -282,6 +282,8 @@ class FlightLoop:
                 signal.signal(signal.SIGTERM, old_handler)
             self.mailbox.close()
             if frames_thread.is_alive():
+                if self.source.live:  # a live source waits for frames forever: end it
+                    self.source.close()
                 frames_thread.join(timeout=2.0)
         stats.wall_s = time.monotonic() - self._t0
         summary = stats.to_json()
