@@ -230,8 +230,9 @@ class BenchResult:
         (``memory_mb.peak_rss`` is the process's peak so far, decoded inputs included: ``input``
         is the size of this input's decoded frames).
 
-        ``total_cpu`` is the CPU time of the calling thread per frame (``time.thread_time``): on a
-        busy machine it stays near the uncontended wall time when ``threads`` is 1."""
+        ``total_cpu`` is the CPU time of the calling thread per frame (``time.thread_time``): less
+        affected than the wall time by other jobs on the machine (with ``threads`` > 1 it misses
+        OpenCV's worker threads)."""
         w, h = self.resolution
         feats = np.asarray(self.features)
         out: dict[str, Any] = {
@@ -260,9 +261,19 @@ class BenchResult:
         return out
 
 
-def set_threads(threads: int) -> None:
-    """Let OpenCV use ``threads`` threads (1 = everything on the calling thread)."""
-    cv2.setNumThreads(max(1, int(threads)))
+class set_threads:  # noqa: N801 - used like a function
+    """Let OpenCV use ``threads`` threads (1 = everything on the calling thread); as a context
+    manager, the previous number is restored on exit."""
+
+    def __init__(self, threads: int) -> None:
+        self._before = cv2.getNumThreads()
+        cv2.setNumThreads(max(1, int(threads)))
+
+    def __enter__(self) -> set_threads:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        cv2.setNumThreads(self._before)
 
 
 def run_bench(data: BenchInput, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
@@ -278,48 +289,48 @@ def run_bench(data: BenchInput, config: Config | None = None, mode: Mode | str =
         threads: OpenCV threads.
         on_frame: called with the frame number after each timed frame (progress).
     """
-    set_threads(threads)
-    n = len(data.images) if frames is None else int(frames)
-    if n < 1:
-        raise LoomingError("a benchmark needs at least one frame")
-    warm = Pipeline(config, mode)
-    for image, t_s, i in data.stream(min(warmup, len(data.images))):
-        warm.process(image, t_s, i)
-    del warm
-    pipe = Pipeline(config, mode)
-    stages: dict[str, list[float]] = {s: [] for s in STAGES}
-    total: list[float] = []
-    cpu: list[float] = []
-    features: list[int] = []
-    tracked: list[int] = []
-    commands: dict[str, int] = {}
-    first: int | None = None
-    rss0 = rss_mb()
-    t0 = time.perf_counter()
-    for k, (image, t_s, i) in enumerate(data.stream(n)):
-        c0 = time.thread_time()
-        r = pipe.process(image, t_s, i)
-        cpu.append((time.thread_time() - c0) * 1e3)
-        tm = r.timings_ms
-        for s in STAGES:
-            stages[s].append(tm.get(s, 0.0))
-        total.append(tm["total"])
-        features.append(r.n_features)
-        tracked.append(r.n_tracked)
-        c = r.control.command.value
-        commands[c] = commands.get(c, 0) + 1
-        if first is None and any(o.approaching for o in r.obstacles):
-            first = r.frame
-        if on_frame is not None:
-            on_frame(k)
-    wall = time.perf_counter() - t0
-    return BenchResult(
-        input=data.name, resolution=data.size, threads=threads, mode=pipe.mode.value, frames=n,
-        stages=stages, total=total, cpu=cpu, features=features, tracked=tracked, wall_s=wall,
-        rss_start_mb=rss0, rss_end_mb=rss_mb(), peak_rss_mb=peak_rss_mb(),
-        input_mb=sum(im.nbytes for im in data.images) / 2**20, commands=commands,
-        first_approaching=first,
-    )
+    with set_threads(threads):
+        n = len(data.images) if frames is None else int(frames)
+        if n < 1:
+            raise LoomingError("a benchmark needs at least one frame")
+        warm = Pipeline(config, mode)
+        for image, t_s, i in data.stream(min(warmup, len(data.images))):
+            warm.process(image, t_s, i)
+        del warm
+        pipe = Pipeline(config, mode)
+        stages: dict[str, list[float]] = {s: [] for s in STAGES}
+        total: list[float] = []
+        cpu: list[float] = []
+        features: list[int] = []
+        tracked: list[int] = []
+        commands: dict[str, int] = {}
+        first: int | None = None
+        rss0 = rss_mb()
+        t0 = time.perf_counter()
+        for k, (image, t_s, i) in enumerate(data.stream(n)):
+            c0 = time.thread_time()
+            r = pipe.process(image, t_s, i)
+            cpu.append((time.thread_time() - c0) * 1e3)
+            tm = r.timings_ms
+            for s in STAGES:
+                stages[s].append(tm.get(s, 0.0))
+            total.append(tm["total"])
+            features.append(r.n_features)
+            tracked.append(r.n_tracked)
+            c = r.control.command.value
+            commands[c] = commands.get(c, 0) + 1
+            if first is None and any(o.approaching for o in r.obstacles):
+                first = r.frame
+            if on_frame is not None:
+                on_frame(k)
+        wall = time.perf_counter() - t0
+        return BenchResult(
+            input=data.name, resolution=data.size, threads=threads, mode=pipe.mode.value, frames=n,
+            stages=stages, total=total, cpu=cpu, features=features, tracked=tracked, wall_s=wall,
+            rss_start_mb=rss0, rss_end_mb=rss_mb(), peak_rss_mb=peak_rss_mb(),
+            input_mb=sum(im.nbytes for im in data.images) / 2**20, commands=commands,
+            first_approaching=first,
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -368,20 +379,20 @@ def run_memory(data: BenchInput, frames: int = 20000, config: Config | None = No
                mode: Mode | str = Mode.PROPOSED, every: int = 500, warmup: int = 200,
                on_frame: Callable[[int], None] | None = None) -> MemoryResult:
     """Run ``frames`` frames (after ``warmup``, on the same pipeline) and sample the RSS."""
-    set_threads(1)
-    pipe = Pipeline(config, mode)
-    for image, t_s, i in data.stream(warmup):
-        pipe.process(image, t_s, i)
-    samples = [(0, rss_mb())]
-    t0 = time.perf_counter()
-    for k, (image, t_s, i) in enumerate(data.stream(frames, start_index=warmup), start=1):
-        pipe.process(image, t_s, i)
-        if k % every == 0 or k == frames:
-            samples.append((k, rss_mb()))
-        if on_frame is not None:
-            on_frame(k)
-    return MemoryResult(data.name, data.size, frames, samples, bookkeeping(pipe),
-                        time.perf_counter() - t0)
+    with set_threads(1):
+        pipe = Pipeline(config, mode)
+        for image, t_s, i in data.stream(warmup):
+            pipe.process(image, t_s, i)
+        samples = [(0, rss_mb())]
+        t0 = time.perf_counter()
+        for k, (image, t_s, i) in enumerate(data.stream(frames, start_index=warmup), start=1):
+            pipe.process(image, t_s, i)
+            if k % every == 0 or k == frames:
+                samples.append((k, rss_mb()))
+            if on_frame is not None:
+                on_frame(k)
+        return MemoryResult(data.name, data.size, frames, samples, bookkeeping(pipe),
+                            time.perf_counter() - t0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -401,41 +412,41 @@ def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
     from looming.sources.base import Frame
     from looming.sources.live import LiveSource, PacedSource
 
-    set_threads(threads)
-    n = len(data.images) if frames is None else int(frames)
-    pipe = Pipeline(config, mode)
-    for image, t_s, i in data.stream(min(30, len(data.images))):
-        pipe.process(image, t_s, i)
-    pipe.reset()
-    frames_in = (Frame(image, t_s, i) for image, t_s, i in data.stream(n))
-    live = LiveSource(PacedSource(frames_in, rate_hz=rate_hz, n_frames=n))
-    latency: list[float] = []
-    total: list[float] = []
-    t0 = time.perf_counter()
-    try:
-        for frame in live.frames():
-            if frame.image is None:
-                continue
-            r = pipe.process(frame.image, frame.t_s, frame.index)
-            done = time.monotonic()
-            _ = r.control
-            latency.append((done - frame.t_s) * 1e3)
-            total.append(r.timings_ms["total"])
-            if slow_ms > 0:
-                _busy(slow_ms / 1e3)
-    finally:
-        live.close()
-    if live.error is not None:
-        raise LoomingError(f"live benchmark: the capture thread failed: {live.error}")
-    wall = time.perf_counter() - t0
-    w, h = data.size
-    return {
-        "input": data.name, "resolution": f"{w}x{h}", "threads": threads, "rate_hz": rate_hz,
-        "released": live.released, "processed": len(latency), "dropped": live.dropped,
-        "latency_ms": {"median": round(float(np.median(latency)), 3) if latency else None,
-                       "p99": round(float(np.percentile(latency, 99)), 3) if latency else None},
-        "total": _stats(total), "slow_ms": slow_ms, "wall_s": round(wall, 3),
-    }
+    with set_threads(threads):
+        n = len(data.images) if frames is None else int(frames)
+        pipe = Pipeline(config, mode)
+        for image, t_s, i in data.stream(min(30, len(data.images))):
+            pipe.process(image, t_s, i)
+        pipe.reset()
+        frames_in = (Frame(image, t_s, i) for image, t_s, i in data.stream(n))
+        live = LiveSource(PacedSource(frames_in, rate_hz=rate_hz, n_frames=n))
+        latency: list[float] = []
+        total: list[float] = []
+        t0 = time.perf_counter()
+        try:
+            for frame in live.frames():
+                if frame.image is None:
+                    continue
+                r = pipe.process(frame.image, frame.t_s, frame.index)
+                done = time.monotonic()
+                _ = r.control
+                latency.append((done - frame.t_s) * 1e3)
+                total.append(r.timings_ms["total"])
+                if slow_ms > 0:
+                    _busy(slow_ms / 1e3)
+        finally:
+            live.close()
+        if live.error is not None:
+            raise LoomingError(f"live benchmark: the capture thread failed: {live.error}")
+        wall = time.perf_counter() - t0
+        w, h = data.size
+        return {
+            "input": data.name, "resolution": f"{w}x{h}", "threads": threads, "rate_hz": rate_hz,
+            "released": live.released, "processed": len(latency), "dropped": live.dropped,
+            "latency_ms": {"median": round(float(np.median(latency)), 3) if latency else None,
+                           "p99": round(float(np.percentile(latency, 99)), 3) if latency else None},
+            "total": _stats(total), "slow_ms": slow_ms, "wall_s": round(wall, 3),
+        }
 
 
 def _busy(seconds: float) -> None:
