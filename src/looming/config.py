@@ -84,14 +84,13 @@ class ForegroundConfig:
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
     model_width_px: int = param(
-        320, "frames at least twice this wide feed the background model every other pixel of "
-        "every other row (the model is per pixel: the full model on a quarter of the pixels); "
-        "the mask is then closed and filtered at full size. 640x360 bikes, one core: foreground "
-        "4.2 -> 1.65 ms (1280x720, side by side: 20.0 -> 6.5 ms); frames under 640 px wide are "
-        "unchanged; the "
-        "looming-bottle clip upscaled to 640 px gives the same commands, the synthetic approach "
-        "at 640x360 is seen 2-7 frames later. Steps over 2 break thin edges (synthetic 1280x720: "
-        "found at frame 53 instead of 32 with step 4), so the step is at most 2 (0 = off)",
+        0, "speed option, off by default: frames at least twice this wide feed the background "
+        "model every other pixel of every other row (the full per-pixel model on a quarter of the "
+        "pixels; the mask is still closed and filtered at full size). 320 at 640x360 (bikes, one "
+        "core): foreground 4.2 -> 1.65 ms, pipeline 9.5 -> 4.8 ms median; looming-bottle "
+        "unchanged; but the simulator's two-trees flight collided in 1 of 3 runs (0 of 3 at full "
+        "resolution), the single-tree clearance fell to 0.40 m in 1 of 3, and the synthetic "
+        "approach is seen 2-7 frames later. The step is at most 2 (0 = off)",
         unit="px", lo=0, hi=100000,
     )
 

@@ -72,16 +72,22 @@ def test_coarse_scale_search_finds_the_same_scale_as_the_full_search():
 
 def test_small_frames_get_the_background_model_at_full_resolution():
     frames = [f for f, _ in ApproachScene(width=320, height=240, n_frames=12).frames()]
-    full_cfg = ForegroundConfig()
-    full_cfg.model_width_px = 0
-    a, b = Foreground(ForegroundConfig()), Foreground(full_cfg)
+    fast_cfg = ForegroundConfig()
+    fast_cfg.model_width_px = 320
+    a, b = Foreground(fast_cfg), Foreground(ForegroundConfig())
     for f in frames:
         g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
         np.testing.assert_array_equal(a.process(g), b.process(g))
 
 
+def test_the_subsampled_model_is_off_by_default():
+    assert Foreground(ForegroundConfig()).model_step(1280) == 1
+
+
 def test_large_frames_give_a_full_size_mask_from_the_subsampled_model():
-    fg = Foreground(ForegroundConfig())
+    fast_cfg = ForegroundConfig()
+    fast_cfg.model_width_px = 320
+    fg = Foreground(fast_cfg)
     assert fg.model_step(1280) == 2 and fg.model_step(640) == 2 and fg.model_step(639) == 1
     data = synthetic_input((640, 360), n_frames=30)
     masks = [fg.process(cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for f in data.images]
