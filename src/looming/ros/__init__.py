@@ -1,0 +1,8 @@
+"""ROS 1 and ROS 2 nodes, and ROS image conversion.
+
+Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.image` and
+:mod:`looming.ros.core` are middleware-free (the bag source uses them too), and
+:mod:`looming.ros.ros2_node` / :mod:`looming.ros.ros1_node` import their middleware when a node is
+made. ROS 2 and ROS 1 cannot share one Python environment (their message packages have the same
+names): see ``docs/ros.md``.
+"""
