@@ -21,6 +21,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -170,3 +171,63 @@ class AvoidanceCore:
             except Exception:
                 log.exception("publishing the result of frame %d failed", frame.index)
         return result
+
+
+class CommandSink(Protocol):
+    """Where a node's commands go (a ROS publisher set)."""
+
+    def velocity(self, velocity: Velocity) -> None: ...
+
+    def takeoff(self) -> None: ...
+
+    def land(self) -> None: ...
+
+
+#: while landing, the land command is repeated this often (a lost message must not leave the
+#: vehicle hovering), s.
+LAND_REPEAT_S = 1.0
+
+
+class CommandLoop:
+    """One timer tick of a node: ask the core, then send a clamped velocity, a takeoff (once, on
+    the first frame, when asked to) or a landing (zero velocity and a repeated land command).
+
+    Args:
+        core: the avoidance core.
+        sink: the node's publishers.
+        takeoff: send a takeoff when the first frame arrives.
+    """
+
+    def __init__(self, core: AvoidanceCore, sink: CommandSink, takeoff: bool = False) -> None:
+        self.core = core
+        self.sink = sink
+        self.want_takeoff = takeoff
+        self.took_off = False
+        self.land_sent_s: float | None = None
+        self.last: SafeOutput | None = None
+
+    def tick(self, now: float | None = None) -> SafeOutput:
+        now = self.core.clock() if now is None else now
+        out = self.core.tick(now)
+        if out.health is Health.LANDING:
+            self.sink.velocity(Velocity())
+            if self.land_sent_s is None or now - self.land_sent_s >= LAND_REPEAT_S:
+                self.sink.land()
+                self.land_sent_s = now
+        else:
+            if self.want_takeoff and not self.took_off and self.core.first_frame.is_set():
+                log.info("first frame: taking off")
+                self.sink.takeoff()
+                self.took_off = True
+            d = self.core.config.decision
+            self.sink.velocity(out.control.velocity.clamped(d.max_speed_mps, d.max_vz_mps,
+                                                            d.max_yaw_rate_radps))
+        if self.last is None or out.health is not self.last.health:
+            log.info("health %s%s", out.health.value, f": {out.reason}" if out.reason else "")
+        self.last = out
+        return out
+
+    @property
+    def landed(self) -> bool:
+        """A land command has been sent."""
+        return self.land_sent_s is not None

@@ -1,0 +1,213 @@
+"""The ROS 2 node with real rclpy on 127.0.0.1: the bottle clip played as a topic.
+
+Run in the ROS 2 environment:  bash scripts/install-ros2.sh
+                               .venv-ros2/bin/python -m pytest tests/ros -m ros2
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from looming.ros.image import encode_image
+from looming.sources.base import Frame
+from tests.ros.conftest import MODE, ROS_DOMAIN_ID, ros2_env
+
+pytestmark = pytest.mark.ros2
+
+rclpy = pytest.importorskip(
+    "rclpy", reason="rclpy is not installed here: run bash scripts/install-ros2.sh, then "
+    ".venv-ros2/bin/python -m pytest tests/ros -m ros2",
+)
+
+from geometry_msgs.msg import Twist  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_msgs.msg import Empty, String  # noqa: E402
+
+# The camera sends mono8: a 320x568 bgr8 frame (545 kB) overflows the default UDP receive buffer
+# (net.core.rmem_default, 208 kB here), so best-effort DDS loses most of them; mono8 (182 kB) fits.
+NS = "/looming_test"
+T0_S = 1000.0           # stamp of frame 0
+LAND_AFTER_S = 1.0      # fail-safe: land after a 1 s fault (the default 3 s makes the test slow)
+STALE_AFTER_S = 0.3     # the default
+RESULT_WAIT_S = 0.25    # lockstep: wait this long for a frame's result, then send the next anyway
+                        # (shorter than STALE_AFTER_S, so a lost message never starves the node)
+
+
+class Peer:
+    """The test's own rclpy node: a camera publisher, and subscribers recording what the looming
+    node sends (receive time, message)."""
+
+    def __init__(self) -> None:
+        os.environ.update(ros2_env())
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(ROS_DOMAIN_ID))
+        self.node = rclpy.create_node("looming_test_peer", context=self.context)
+        self.camera = self.node.create_publisher(Image, f"{NS}/camera", qos_profile_sensor_data)
+        self.lock = threading.Lock()
+        self.twists: list[tuple[float, Twist]] = []
+        self.results: dict[float, dict] = {}
+        self.takeoffs: list[float] = []
+        self.lands: list[float] = []
+        self.result_cond = threading.Condition(self.lock)
+        self.node.create_subscription(Twist, f"{NS}/cmd_vel", self._on_twist, 50)
+        self.node.create_subscription(String, f"{NS}/obstacles", self._on_result, 50)
+        self.node.create_subscription(Empty, f"{NS}/takeoff",
+                                      lambda _m: self._stamp(self.takeoffs), 10)
+        self.node.create_subscription(Empty, f"{NS}/land", lambda _m: self._stamp(self.lands), 10)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self.stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _stamp(self, bucket: list) -> None:
+        with self.lock:
+            bucket.append(time.monotonic())
+
+    def _on_twist(self, msg: Twist) -> None:
+        with self.lock:
+            self.twists.append((time.monotonic(), msg))
+
+    def _on_result(self, msg: String) -> None:
+        record = json.loads(msg.data)
+        with self.result_cond:
+            self.results[round(record["t_s"] - T0_S, 4)] = record
+            self.result_cond.notify_all()
+
+    def publish(self, frame, t0_s: float = T0_S) -> None:
+        msg = Image()
+        t_ns = int(round((t0_s + frame.t_s) * 1e9))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        msg.header.frame_id = "camera"
+        encoding, msg.height, msg.width, msg.step, data = encode_image(frame.image)
+        msg.encoding = encoding
+        msg.data = data
+        self.camera.publish(msg)
+
+    def wait_result(self, t_s: float, timeout_s: float) -> dict | None:
+        key = round(t_s, 4)
+        with self.result_cond:
+            self.result_cond.wait_for(lambda: key in self.results, timeout=timeout_s)
+            return self.results.get(key)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=2)
+        self.executor.shutdown(timeout_sec=1)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture(scope="module")
+def flight(grey_frames, tmp_path_factory):
+    """Run ``looming ros2`` as its own process, play the clip to it frame by frame (each frame
+    published once its predecessor's result came back), then stop the camera."""
+    log_path = tmp_path_factory.mktemp("ros2") / "node.log"
+    cmd = [sys.executable, "-m", "looming", "-v", "ros2", "--image-topic", f"{NS}/camera",
+           "--cmd-topic", f"{NS}/cmd_vel", "--takeoff-topic", f"{NS}/takeoff",
+           "--land-topic", f"{NS}/land", "--obstacles-topic", f"{NS}/obstacles", "--takeoff",
+           "--mode", MODE, "--set", f"safety.land_after_s={LAND_AFTER_S}",
+           "--set", f"safety.stale_after_s={STALE_AFTER_S}"]
+    peer = Peer()
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, env=ros2_env(), stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (
+            peer.camera.get_subscription_count() == 0
+            or peer.node.count_publishers(f"{NS}/cmd_vel") == 0
+            or peer.node.count_publishers(f"{NS}/obstacles") == 0
+        ):
+            assert proc.poll() is None, log_path.read_text()
+            time.sleep(0.1)
+        assert peer.camera.get_subscription_count() > 0, "the node never subscribed to the camera"
+        # Warm up until the node answers (best-effort messages sent before discovery settles are
+        # lost), with small frames: the size change resets the pipeline at the clip's first frame.
+        small = Frame(grey_frames[0].image[::8, ::8].copy(), 0.0, 0)
+        for k in range(100):
+            peer.publish(Frame(small.image, k / 30.0, k), t0_s=T0_S - 10.0)
+            if peer.wait_result(k / 30.0 - 10.0, RESULT_WAIT_S) is not None:
+                break
+        else:
+            pytest.fail("the node never answered a frame:\n" + log_path.read_text())
+        sent: list[tuple[float, float]] = []  # (monotonic time, frame t_s)
+        for frame in grey_frames:
+            sent.append((time.monotonic(), frame.t_s))
+            peer.publish(frame)
+            peer.wait_result(frame.t_s, RESULT_WAIT_S)
+        end_s = time.monotonic()
+        proc.wait(timeout=30)  # the fail-safe lands and the node exits
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=10)
+        time.sleep(0.3)
+        peer.close()
+    lost = [f.index for f in grey_frames if round(f.t_s, 4) not in peer.results]
+    return {"peer": peer, "sent": sent, "lost": lost, "end_s": end_s, "returncode": proc.returncode,
+            "log": log_path.read_text()}
+
+
+def test_node_runs_the_pipeline_on_the_topic(flight, grey_decisions):
+    peer, lost = flight["peer"], flight["lost"]
+    assert len(lost) <= len(grey_decisions) // 20, (
+        f"{len(lost)} frames got no result: {lost}\n" + flight["log"][-3000:])
+    got = [peer.results.get(round(d["t_s"], 4)) for d in grey_decisions]
+    if not lost:  # frame for frame, the node decides what the library decides on the file
+        assert [g["command"] for g in got] == [d["command"] for d in grey_decisions]
+    commands = [g["command"] for g in got if g is not None]
+    assert commands[0] == "forward"
+
+
+def test_node_steers_away_as_the_bottle_approaches(flight, grey_decisions):
+    peer, sent = flight["peer"], flight["sent"]
+    n = len(sent)
+    start_s = sent[2 * n // 3][0]  # the last third: the bottle fills the view
+    late = [m for t, m in peer.twists if start_s <= t <= flight["end_s"]]
+    assert late, "no Twist received during the approach"
+    away = [m for m in late if abs(m.linear.y) >= 0.1 or (m.linear.x == 0 and m.linear.y == 0)]
+    assert len(away) >= len(late) // 2, (
+        f"only {len(away)} of {len(late)} Twists during the approach steer away or stop")
+    # the lateral sign follows the decision: left is +y (FLU)
+    late_cmds = {r["command"] for t, r in peer.results.items() if t >= sent[2 * n // 3][1]}
+    assert late_cmds & {"left", "right", "stop"}
+
+
+def test_twists_respect_the_limits_and_units(flight):
+    from looming.config import Config
+
+    d = Config().decision
+    for _, m in flight["peer"].twists:
+        assert math.hypot(m.linear.x, m.linear.y) <= d.max_speed_mps + 1e-6
+        assert abs(m.linear.z) <= d.max_vz_mps + 1e-6
+        assert abs(m.angular.z) <= d.max_yaw_rate_radps + 1e-6
+    forward = [m.linear.x for _, m in flight["peer"].twists if m.linear.x > 0]
+    assert forward and max(forward) == pytest.approx(Config().decision.cruise_mps, abs=1e-6)
+
+
+def test_stale_camera_gives_hover_then_land_never_forward(flight):
+    peer, end_s = flight["peer"], flight["end_s"]
+    after = [(t, m) for t, m in peer.twists if t > end_s]
+    zero = [i for i, (_, m) in enumerate(after) if m.linear.x == 0 and m.linear.y == 0
+            and m.linear.z == 0 and m.angular.z == 0]
+    assert zero, "no hover after the camera stopped"
+    first_zero = zero[0]
+    moving = [m for _, m in after[first_zero:] if (m.linear.x, m.linear.y) != (0.0, 0.0)]
+    assert not moving, "the node moved again on stale frames"
+    assert peer.lands and peer.lands[0] > end_s, "no land command after the camera stopped"
+    assert peer.takeoffs and peer.takeoffs[0] < end_s, "no takeoff on the first frame"
+    assert flight["returncode"] == 1, flight["log"]  # a fail-safe landing is not a success
+    assert "landed" in flight["log"]
