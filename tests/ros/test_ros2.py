@@ -18,7 +18,8 @@ import pytest
 
 from looming.ros.image import encode_image
 from looming.sources.base import Frame
-from tests.ros.conftest import MODE, ROS_DOMAIN_ID, ros2_env
+
+from .rosutil import MODE, ROS_DOMAIN_ID, ros2_env
 
 pytestmark = pytest.mark.ros2
 
