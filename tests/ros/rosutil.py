@@ -10,10 +10,9 @@ DATA = Path(os.environ.get("LOOMING_DATA")
             or Path(__file__).resolve().parents[2].parent / "shared" / "data")
 BOTTLE = DATA / "looming-bottle" / "approach_bottle_1.mp4"
 
-#: The pipeline mode the live tests run. The moving-camera bottle clip gives the proposed mode's
-#: MOG foreground no pixels (the whole frame moves), so the tests use the thesis's no-foreground
-#: ablation, which does steer away on it; the decisions compared are the library's own.
-MODE = "no-foreground"
+#: The pipeline mode the live tests run (the default). Decisions are compared with the library's
+#: own on the same frames; "steers away" relies on the pipeline doing so on the bottle clip.
+MODE = "proposed"
 
 #: ROS 2 domain and ROS 1 master port of these tests (other suites run beside them).
 ROS_DOMAIN_ID = "77"
