@@ -152,7 +152,7 @@ class Ros2Link:
         if self.on_image is not None:
             self.on_image(image, stamp)
 
-    def add_timer(self, period_s: float, callback: Callable[[], None]) -> None:
+    def add_timer(self, period_s: float, callback: Callable[[], object]) -> None:
         """Call ``callback`` every ``period_s`` seconds from the executor thread."""
         self.node.create_timer(period_s, callback)
 
