@@ -1,0 +1,213 @@
+"""The ROS 1 node with real rospy and a rosmaster on 127.0.0.1 (port 17311), as ardrone_autonomy
+would see it: the bottle clip on /ardrone/front/image_raw, fractions on /cmd_vel.
+
+Run in the ROS 1 environment:  bash scripts/install-ros1.sh
+                               .venv-ros1/bin/python -m pytest tests/ros -m ros1
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from looming.config import Config
+from looming.ros.ardrone import ArdroneScale
+from looming.types import Velocity
+
+from .rosutil import MODE, ROS1_MASTER_PORT
+
+pytestmark = pytest.mark.ros1
+
+rospy = pytest.importorskip(
+    "rospy", reason="rospy is not installed here: run bash scripts/install-ros1.sh, then "
+    ".venv-ros1/bin/python -m pytest tests/ros -m ros1",
+)
+if shutil.which("rosmaster") is None:
+    pytest.skip("rosmaster is not installed: bash scripts/install-ros1.sh", allow_module_level=True)
+
+import rosgraph  # noqa: E402
+from geometry_msgs.msg import Twist  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_msgs.msg import Empty, String  # noqa: E402
+
+MASTER_URI = f"http://127.0.0.1:{ROS1_MASTER_PORT}"
+T0_S = 1000.0
+LAND_AFTER_S = 1.0
+STALE_AFTER_S = 0.3
+RESULT_WAIT_S = 0.25
+
+
+def ros1_env(log_dir) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_MASTER_URI=MASTER_URI, ROS_IP="127.0.0.1", ROS_LOG_DIR=str(log_dir),
+               ROS_HOME=str(log_dir))
+    env.pop("ROS_HOSTNAME", None)
+    return env
+
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory):
+    log_dir = tmp_path_factory.mktemp("ros1")
+    env = ros1_env(log_dir)
+    os.environ.update(env)
+    if rosgraph.is_master_online(MASTER_URI):
+        pytest.fail(f"a ROS master already runs at {MASTER_URI}; stop it first")
+    proc = subprocess.Popen(["rosmaster", "--core", "-p", str(ROS1_MASTER_PORT)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 20
+        while not rosgraph.is_master_online(MASTER_URI):
+            assert proc.poll() is None, "rosmaster exited"
+            assert time.monotonic() < deadline, "rosmaster did not come up"
+            time.sleep(0.1)
+        yield log_dir
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+class Peer:
+    """The test's rospy node: the drone driver's side (camera out; cmd_vel, takeoff, land in)."""
+
+    def __init__(self) -> None:
+        rospy.init_node("looming_test_peer", disable_signals=True)
+        self.camera = rospy.Publisher("/ardrone/front/image_raw", Image, queue_size=1)
+        self.cond = threading.Condition()
+        self.twists: list[tuple[float, Twist]] = []
+        self.results: dict[float, dict] = {}
+        self.takeoffs: list[float] = []
+        self.lands: list[float] = []
+        self.subs = [
+            rospy.Subscriber("/cmd_vel", Twist, self._on_twist, queue_size=100),
+            rospy.Subscriber("/looming/obstacles", String, self._on_result, queue_size=100),
+            rospy.Subscriber("/ardrone/takeoff", Empty, lambda _m: self._stamp(self.takeoffs)),
+            rospy.Subscriber("/ardrone/land", Empty, lambda _m: self._stamp(self.lands)),
+        ]
+
+    def _stamp(self, bucket: list) -> None:
+        with self.cond:
+            bucket.append(time.monotonic())
+
+    def _on_twist(self, msg: Twist) -> None:
+        with self.cond:
+            self.twists.append((time.monotonic(), msg))
+
+    def _on_result(self, msg: String) -> None:
+        record = json.loads(msg.data)
+        with self.cond:
+            self.results[round(record["t_s"] - T0_S, 4)] = record
+            self.cond.notify_all()
+
+    def publish(self, frame, t0_s: float = T0_S) -> None:
+        msg = Image()
+        msg.header.stamp = rospy.Time.from_sec(0)
+        t_ns = int(round((t0_s + frame.t_s) * 1e9))
+        msg.header.stamp.secs, msg.header.stamp.nsecs = divmod(t_ns, 1_000_000_000)
+        msg.header.frame_id = "ardrone_base_frontcam"
+        msg.height, msg.width = frame.image.shape[:2]
+        msg.encoding, msg.step = "rgb8", 3 * msg.width  # ardrone_autonomy sends rgb8
+        msg.data = frame.image[:, :, ::-1].tobytes()
+        self.camera.publish(msg)
+
+    def wait_result(self, t_s: float, timeout_s: float) -> dict | None:
+        key = round(t_s, 4)
+        with self.cond:
+            self.cond.wait_for(lambda: key in self.results, timeout=timeout_s)
+            return self.results.get(key)
+
+
+@pytest.fixture(scope="module")
+def flight(master, bottle_frames):
+    log_path = master / "node.log"
+    cmd = [sys.executable, "-m", "looming", "-v", "ros1", "--takeoff", "--mode", MODE,
+           "--set", f"safety.land_after_s={LAND_AFTER_S}",
+           "--set", f"safety.stale_after_s={STALE_AFTER_S}"]
+    peer = Peer()
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, env=ros1_env(master), stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 30
+        while peer.camera.get_num_connections() == 0 or any(
+            s.get_num_connections() == 0 for s in peer.subs[:2]
+        ):
+            assert proc.poll() is None, log_path.read_text()
+            assert time.monotonic() < deadline, "the node never connected:\n" + log_path.read_text()
+            time.sleep(0.1)
+        # Warm up with small frames until the node answers (the size change then resets the
+        # pipeline at the clip's first frame).
+        from looming.sources.base import Frame
+
+        small = bottle_frames[0].image[::8, ::8].copy()
+        for k in range(100):
+            peer.publish(Frame(small, k / 30.0, k), t0_s=T0_S - 10.0)
+            if peer.wait_result(k / 30.0 - 10.0, RESULT_WAIT_S) is not None:
+                break
+        else:
+            pytest.fail("the node never answered a frame:\n" + log_path.read_text())
+        sent = []
+        for frame in bottle_frames:
+            sent.append((time.monotonic(), frame.t_s))
+            peer.publish(frame)
+            peer.wait_result(frame.t_s, RESULT_WAIT_S)
+        end_s = time.monotonic()
+        proc.wait(timeout=30)  # the fail-safe lands and the node exits
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=10)
+        time.sleep(0.3)
+        for s in peer.subs:
+            s.unregister()
+        peer.camera.unregister()
+    lost = [f.index for f in bottle_frames if round(f.t_s, 4) not in peer.results]
+    return {"peer": peer, "sent": sent, "lost": lost, "end_s": end_s,
+            "returncode": proc.returncode, "log": log_path.read_text()}
+
+
+def test_node_runs_the_pipeline_on_the_ardrone_camera(flight, bottle_decisions):
+    peer, lost = flight["peer"], flight["lost"]
+    assert len(lost) <= len(bottle_decisions) // 20, (
+        f"{len(lost)} frames got no result: {lost}\n" + flight["log"][-3000:])
+    if not lost:  # rgb8 from the "drone" is decided on as the BGR video file
+        got = [peer.results[round(d["t_s"], 4)]["command"] for d in bottle_decisions]
+        assert got == [d["command"] for d in bottle_decisions]
+
+
+def test_cmd_vel_is_fractions_mapped_from_the_decision(flight):
+    d, scale = Config().decision, ArdroneScale()
+    fractions = [(m.linear.x, m.linear.y, m.linear.z, m.angular.z) for _, m in flight["peer"].twists]
+    assert all(-1.0 <= v <= 1.0 for f in fractions for v in f)
+    cruise = scale.fractions(Velocity(d.cruise_mps))
+    assert cruise == (0.5, 0.0, 0.0, 0.0)  # 1 m/s cruise at a 2 m/s full tilt: half tilt
+    assert cruise in fractions
+
+
+def test_node_steers_away_as_the_bottle_approaches(flight):
+    peer, sent = flight["peer"], flight["sent"]
+    n = len(sent)
+    start_s = sent[2 * n // 3][0]
+    late = [m for t, m in peer.twists if start_s <= t <= flight["end_s"]]
+    assert late, "no /cmd_vel during the approach"
+    away = [m for m in late if abs(m.linear.y) >= 0.05 or (m.linear.x == 0 and m.linear.y == 0)]
+    assert len(away) >= len(late) // 2, (
+        f"only {len(away)} of {len(late)} /cmd_vel messages steer away or stop")
+
+
+def test_stale_camera_gives_hover_then_land_never_forward(flight):
+    peer, end_s = flight["peer"], flight["end_s"]
+    after = [m for t, m in peer.twists if t > end_s]
+    zero = [i for i, m in enumerate(after) if (m.linear.x, m.linear.y, m.linear.z, m.angular.z)
+            == (0.0, 0.0, 0.0, 0.0)]
+    assert zero, "no hover (all-zero cmd_vel) after the camera stopped"
+    assert not [m for m in after[zero[0]:] if (m.linear.x, m.linear.y) != (0.0, 0.0)], (
+        "the node moved again on stale frames")
+    assert peer.lands and peer.lands[0] > end_s, "no /ardrone/land after the camera stopped"
+    assert peer.takeoffs and peer.takeoffs[0] < end_s, "no /ardrone/takeoff on the first frame"
+    assert flight["returncode"] == 1, flight["log"]
