@@ -25,7 +25,8 @@ def test_thesis_defaults():
 def test_every_parameter_is_documented_with_a_range():
     for key, _default, _unit, rng, doc in describe():
         assert doc, f"{key} has no description"
-        assert rng or isinstance(_default, bool), f"{key} has no range"
+        # free-form strings (ROS topic and node names) have no range; str choices show theirs
+        assert rng or isinstance(_default, (bool, str)), f"{key} has no range"
 
 
 def test_override_parses_toml_values_and_checks_types():

@@ -250,6 +250,50 @@ class SafetyConfig:
 
 
 @dataclass
+class Ros2Config:
+    """ROS 2 topics and limits (``looming ros2``, ``looming fly --vehicle ros2``)."""
+
+    image_topic: str = param("/camera/image_raw", "camera topic, sensor-data QoS (best effort)")
+    compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
+    cmd_topic: str = param("cmd_vel", "geometry_msgs/Twist out: body FLU, m/s and rad/s")
+    takeoff_topic: str = param("takeoff", "std_msgs/Empty take-off topic ('' = none)")
+    land_topic: str = param("land", "std_msgs/Empty land topic ('' = none)")
+    emergency_topic: str = param("emergency", "std_msgs/Empty motor-cut topic ('' = none)")
+    obstacles_topic: str = param("looming/obstacles",
+                                 "std_msgs/String JSON of each frame's result ('' = none)")
+    node_name: str = param("looming", "ROS node name")
+    max_speed_mps: float = param(2.0, "horizontal speed limit of the Twist sent", unit="m/s",
+                                 lo=0.0, hi=30.0)
+    max_vz_mps: float = param(1.0, "vertical speed limit of the Twist sent", unit="m/s",
+                              lo=0.0, hi=10.0)
+    max_yaw_rate_radps: float = param(1.0, "yaw rate limit of the Twist sent", unit="rad/s",
+                                      lo=0.0, hi=10.0)
+
+
+@dataclass
+class Ros1Config:
+    """ROS 1 topics and the ardrone_autonomy cmd_vel scale (``looming ros1``, ``--vehicle ros1``)."""
+
+    image_topic: str = param("/ardrone/front/image_raw", "camera topic (ardrone_autonomy's front)")
+    compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
+    cmd_topic: str = param("/cmd_vel", "geometry_msgs/Twist out, as ardrone_autonomy fractions")
+    takeoff_topic: str = param("/ardrone/takeoff", "std_msgs/Empty take-off topic ('' = none)")
+    land_topic: str = param("/ardrone/land", "std_msgs/Empty land topic ('' = none)")
+    reset_topic: str = param("/ardrone/reset", "std_msgs/Empty emergency toggle ('' = none)")
+    obstacles_topic: str = param("/looming/obstacles",
+                                 "std_msgs/String JSON of each frame's result ('' = none)")
+    node_name: str = param("looming", "ROS node name")
+    full_tilt_mps: float = param(
+        2.0, "speed that a full tilt (cmd_vel linear x/y = 1, euler_angle_max) stands for; "
+        "chosen, measure your drone", unit="m/s", lo=0.1, hi=10.0,
+    )
+    full_vz_mps: float = param(0.7, "climb rate of linear.z = 1 (control_vz_max 700 mm/s)",
+                               unit="m/s", lo=0.1, hi=2.0)
+    full_yaw_radps: float = param(1.75, "yaw rate of angular.z = 1 (control_yaw 100 deg/s)",
+                                  unit="rad/s", lo=0.1, hi=6.0)
+
+
+@dataclass
 class Config:
     """The whole configuration, one table per stage."""
 
@@ -261,6 +305,8 @@ class Config:
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    ros2: Ros2Config = field(default_factory=Ros2Config)
+    ros1: Ros1Config = field(default_factory=Ros1Config)
 
     def validate(self) -> Config:
         """Check every value against its schema; raise :class:`ConfigError` naming the key."""

@@ -181,7 +181,7 @@ def test_node_runs_the_pipeline_on_the_ardrone_camera(flight, bottle_decisions):
 
 
 def test_cmd_vel_is_fractions_mapped_from_the_decision(flight):
-    d, scale = Config().decision, ArdroneScale()
+    d, scale = Config().decision, ArdroneScale.from_config(Config().ros1)
     fractions = [(m.linear.x, m.linear.y, m.linear.z, m.angular.z) for _, m in flight["peer"].twists]
     assert all(-1.0 <= v <= 1.0 for f in fractions for v in f)
     cruise = scale.fractions(Velocity(d.cruise_mps))

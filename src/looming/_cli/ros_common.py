@@ -3,31 +3,45 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import sys
 import threading
 from typing import Any
 
-from looming._cli.common import add_config_options
+from looming._cli.common import add_config_options, config_from_args
+from looming.config import Config, Mode
+
+#: option -> key of the ros1 / ros2 config section it overrides.
+TOPIC_OPTIONS = ("image_topic", "cmd_topic", "takeoff_topic", "land_topic", "obstacles_topic",
+                 "node_name")
 
 
-def add_node_options(p: argparse.ArgumentParser, image: str, cmd: str, takeoff: str, land: str,
-                     ) -> None:
-    p.add_argument("--image-topic", default=image, help=f"camera topic (default {image})")
-    p.add_argument("--compressed", action="store_true",
-                   help="the image topic carries sensor_msgs/CompressedImage")
-    p.add_argument("--cmd-topic", default=cmd, help=f"geometry_msgs/Twist output (default {cmd})")
-    p.add_argument("--takeoff-topic", default=takeoff,
-                   help=f"std_msgs/Empty takeoff topic (default {takeoff}; '' disables it)")
-    p.add_argument("--land-topic", default=land,
-                   help=f"std_msgs/Empty land topic (default {land}; '' disables it)")
-    p.add_argument("--obstacles-topic", default="looming/obstacles",
-                   help="std_msgs/String JSON of each frame's result (default looming/obstacles; "
-                        "'' disables it)")
+def add_node_options(p: argparse.ArgumentParser, section: str, extra: tuple[str, ...] = ()) -> None:
+    """Options that override the ``section`` (``ros1`` / ``ros2``) of the configuration; their
+    defaults are the config's (``looming config show``)."""
+    defaults = getattr(Config(), section)
+    for key in TOPIC_OPTIONS + extra:
+        f = next(f for f in dataclasses.fields(defaults) if f.name == key)
+        p.add_argument("--" + key.replace("_", "-"), default=None,
+                       help=f"{f.metadata['doc']} (default {getattr(defaults, key)!r}; "
+                            f"{section}.{key})")
+    p.add_argument("--compressed", action="store_true", default=None,
+                   help=f"the camera topic carries sensor_msgs/CompressedImage ({section}.compressed)")
     p.add_argument("--takeoff", action="store_true",
                    help="publish a takeoff when the first frame arrives")
-    p.add_argument("--node-name", default="looming", help="ROS node name (default looming)")
     add_config_options(p)
+
+
+def config_with_options(args: argparse.Namespace, section: str) -> tuple[Config, Mode]:
+    """The configuration with the node options written into its ``section``."""
+    cfg, mode = config_from_args(args)
+    sec = getattr(cfg, section)
+    for f in dataclasses.fields(sec):
+        value = getattr(args, f.name, None)
+        if value is not None:
+            setattr(sec, f.name, value)
+    return cfg.validate(), mode
 
 
 def run_node(node: Any, name: str) -> int:

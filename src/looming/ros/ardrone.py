@@ -7,9 +7,9 @@ of ``control_vz_max`` and ``angular.z`` the yaw rate as a fraction of ``control_
 All zeros makes the AR.Drone hover in place.
 
 A tilt is not a speed: the speed a tilt holds depends on drag. The mapping here is linear, with
-``full_tilt_speed_mps`` the speed taken to correspond to a full tilt (fraction 1). Its default of
+``ros1.full_tilt_mps`` the speed taken to correspond to a full tilt (fraction 1). Its default of
 2.0 m/s is a chosen, conservative figure for an AR.Drone 2.0 indoors, so the thesis's 1 m/s cruise
-is half tilt; measure your drone and set it (``--full-tilt-speed``).
+is half tilt; measure your drone and set it (``--set ros1.full_tilt_mps=...``).
 """
 
 from __future__ import annotations
@@ -17,26 +17,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from looming.config import Ros1Config
 from looming.types import Velocity
-
-#: speed taken to correspond to a full tilt (cmd_vel linear x/y = 1), m/s (chosen, see above).
-FULL_TILT_SPEED_MPS = 2.0
-#: vertical speed at linear.z = 1: the AR.Drone SDK's default control_vz_max of 700 mm/s.
-FULL_VZ_MPS = 0.7
-#: yaw rate at angular.z = 1: the AR.Drone SDK's default control_yaw of 100 deg/s.
-FULL_YAW_RADPS = math.radians(100.0)
 
 
 @dataclass(frozen=True)
 class ArdroneScale:
-    """What a fraction of 1 means for each ``cmd_vel`` component (all > 0)."""
+    """What a fraction of 1 means for each ``cmd_vel`` component (all > 0); defaults in
+    :class:`looming.config.Ros1Config`."""
 
-    full_tilt_speed_mps: float = FULL_TILT_SPEED_MPS
-    full_vz_mps: float = FULL_VZ_MPS
-    full_yaw_radps: float = FULL_YAW_RADPS
+    full_tilt_mps: float
+    full_vz_mps: float
+    full_yaw_radps: float
+
+    @classmethod
+    def from_config(cls, cfg: Ros1Config) -> ArdroneScale:
+        return cls(cfg.full_tilt_mps, cfg.full_vz_mps, cfg.full_yaw_radps)
 
     def __post_init__(self) -> None:
-        for name in ("full_tilt_speed_mps", "full_vz_mps", "full_yaw_radps"):
+        for name in ("full_tilt_mps", "full_vz_mps", "full_yaw_radps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ArdroneScale.{name} must be a positive number, got {value!r}")
@@ -45,8 +44,8 @@ class ArdroneScale:
         """``(linear.x, linear.y, linear.z, angular.z)`` in [-1, 1] for a body velocity.
 
         The horizontal pair is scaled together (direction kept) when it exceeds a full tilt."""
-        fx = velocity.vx_mps / self.full_tilt_speed_mps
-        fy = velocity.vy_mps / self.full_tilt_speed_mps
+        fx = velocity.vx_mps / self.full_tilt_mps
+        fy = velocity.vy_mps / self.full_tilt_mps
         norm = math.hypot(fx, fy)
         if norm > 1.0:
             fx, fy = fx / norm, fy / norm

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from looming.config import Config, Mode
+from looming.config import Config, Mode, Ros1Config
 from looming.errors import LoomingError
 from looming.ros.ardrone import ArdroneScale
 from looming.ros.core import AvoidanceCore, CommandLoop
@@ -82,29 +82,24 @@ class Ros1Link:
     """rospy publishers for an ardrone_autonomy drone, and optionally an image subscription.
 
     Args:
-        node_name: the node name (used if this process has no rospy node yet).
-        cmd_topic: ``geometry_msgs/Twist`` topic (fractions, see :mod:`looming.ros.ardrone`).
-        takeoff_topic, land_topic, reset_topic: ``std_msgs/Empty`` topics (``""`` disables one).
-        obstacles_topic: ``std_msgs/String`` topic of the per-frame JSON (``""`` disables it).
-        image_topic: image topic to subscribe to, or ``None``.
-        on_image: ``on_image(image, stamp_s)`` called from rospy's thread for each image.
-        compressed: the image topic carries ``sensor_msgs/CompressedImage``.
-        scale: what a fraction of 1 means (m/s, rad/s).
+        cfg: topics, node name and the cmd_vel scale (``Config().ros1``); an empty topic name
+            disables it.
+        on_image: ``on_image(image, stamp_s)`` called from rospy's thread for each image of
+            ``cfg.image_topic``; ``None``: no image subscription.
     """
 
-    def __init__(self, node_name: str = "looming", cmd_topic: str = "/cmd_vel",
-                 takeoff_topic: str = "/ardrone/takeoff", land_topic: str = "/ardrone/land",
-                 reset_topic: str = "/ardrone/reset", obstacles_topic: str = "/looming/obstacles",
-                 image_topic: str | None = None,
-                 on_image: Callable[[np.ndarray, float], None] | None = None,
-                 compressed: bool = False, scale: ArdroneScale | None = None) -> None:
-        self.node_name = node_name
-        self.topics = {"cmd": cmd_topic, "takeoff": takeoff_topic, "land": land_topic,
-                       "reset": reset_topic, "obstacles": obstacles_topic}
-        self.image_topic = image_topic
+    def __init__(self, cfg: Ros1Config | None = None,
+                 on_image: Callable[[np.ndarray, float], None] | None = None) -> None:
+        cfg = cfg or Ros1Config()
+        self.cfg = cfg
+        self.node_name = cfg.node_name
+        self.topics = {"cmd": cfg.cmd_topic, "takeoff": cfg.takeoff_topic,
+                       "land": cfg.land_topic, "reset": cfg.reset_topic,
+                       "obstacles": cfg.obstacles_topic}
+        self.image_topic = cfg.image_topic
         self.on_image = on_image
-        self.compressed = compressed
-        self.scale = scale or ArdroneScale()
+        self.compressed = cfg.compressed
+        self.scale = ArdroneScale.from_config(cfg)
         self._pubs: dict[str, Any] = {}
         self._subs: list[Any] = []
         self._timers: list[Any] = []
@@ -125,7 +120,7 @@ class Ros1Link:
         for key, topic in self.topics.items():
             if topic:
                 self._pubs[key] = rospy.Publisher(topic, types[key], queue_size=1)
-        if self.image_topic:
+        if self.image_topic and self.on_image is not None:
             msg_type = CompressedImage if self.compressed else Image
             self._subs.append(rospy.Subscriber(self.image_topic, msg_type, self._image_cb,
                                                queue_size=1, buff_size=IMAGE_BUFF_SIZE))
@@ -201,20 +196,19 @@ class Ros1Node:
     """The looming avoidance node for ROS 1 / ardrone_autonomy.
 
     Args:
-        config: looming configuration (``safety`` and ``decision`` limits apply).
+        config: looming configuration (``ros1`` topics and scale; ``safety`` and ``decision``
+            limits).
         mode: pipeline mode.
-        image_topic: camera topic.
         takeoff: publish a takeoff when the first frame arrives.
         reset_first: publish a reset (clears an emergency state) before that takeoff.
-        **link: further :class:`Ros1Link` arguments (``cmd_topic``, ``scale``, ...).
     """
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
-                 image_topic: str = "/ardrone/front/image_raw", takeoff: bool = False,
-                 reset_first: bool = False, **link: Any) -> None:
-        self.link = Ros1Link(image_topic=image_topic, **link)
-        self.core = AvoidanceCore(config, mode, on_result=self.link.obstacles)
-        self.link.on_image = self.core.put
+                 takeoff: bool = False, reset_first: bool = False) -> None:
+        config = (config or Config()).validate()
+        self.core = AvoidanceCore(config, mode)
+        self.link = Ros1Link(config.ros1, on_image=self.core.put)
+        self.core.on_result = self.link.obstacles
         self.reset_first = reset_first
         self.loop = CommandLoop(self.core, _ResetThenTakeoff(self.link, reset_first),
                                 takeoff=takeoff)

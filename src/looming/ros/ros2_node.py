@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from looming.config import Config, Mode
+from looming.config import Config, Mode, Ros2Config
 from looming.errors import LoomingError, require
 from looming.ros.core import AvoidanceCore, CommandLoop
 from looming.ros.image import decode_compressed, decode_image, stamp_to_s
@@ -63,29 +63,28 @@ class Ros2Link:
     """An rclpy node with looming's publishers, and optionally an image subscription.
 
     Args:
-        node_name: the ROS node name.
-        cmd_topic: ``geometry_msgs/Twist`` topic.
-        takeoff_topic, land_topic: ``std_msgs/Empty`` topics (``""`` disables one).
-        obstacles_topic: ``std_msgs/String`` topic of the per-frame JSON (``""`` disables it).
-        image_topic: image topic to subscribe to, or ``None``.
-        on_image: ``on_image(image, stamp_s)`` called from the executor thread for each image.
-        compressed: the image topic carries ``sensor_msgs/CompressedImage``.
+        cfg: topics and node name (``Config().ros2``); an empty topic name disables it.
+        on_image: ``on_image(image, stamp_s)`` called from the executor thread for each image of
+            ``cfg.image_topic``; ``None``: no image subscription.
+        namespace: ROS namespace of the node (relative topic names resolve under it).
         domain_id: ROS domain, default from ``ROS_DOMAIN_ID``.
     """
 
-    def __init__(self, node_name: str = "looming", cmd_topic: str = "cmd_vel",
-                 takeoff_topic: str = "takeoff", land_topic: str = "land",
-                 obstacles_topic: str = "looming/obstacles", image_topic: str | None = None,
+    def __init__(self, cfg: Ros2Config | None = None,
                  on_image: Callable[[np.ndarray, float], None] | None = None,
-                 compressed: bool = False, domain_id: int | None = None) -> None:
-        self.node_name = node_name
-        self.cmd_topic = cmd_topic
-        self.takeoff_topic = takeoff_topic
-        self.land_topic = land_topic
-        self.obstacles_topic = obstacles_topic
-        self.image_topic = image_topic
+                 namespace: str | None = None, domain_id: int | None = None) -> None:
+        cfg = cfg or Ros2Config()
+        self.cfg = cfg
+        self.node_name = cfg.node_name
+        self.cmd_topic = cfg.cmd_topic
+        self.takeoff_topic = cfg.takeoff_topic
+        self.land_topic = cfg.land_topic
+        self.emergency_topic = cfg.emergency_topic
+        self.obstacles_topic = cfg.obstacles_topic
+        self.image_topic = cfg.image_topic
         self.on_image = on_image
-        self.compressed = compressed
+        self.compressed = cfg.compressed
+        self.namespace = namespace
         self.domain_id = domain_id
         self.node: Any = None
         self._context: Any = None
@@ -110,16 +109,18 @@ class Ros2Link:
         try:
             rclpy.init(context=self._context, domain_id=self.domain_id,
                        signal_handler_options=SignalHandlerOptions.NO)
-            self.node = rclpy.create_node(self.node_name, context=self._context)
+            self.node = rclpy.create_node(self.node_name, context=self._context,
+                                          namespace=self.namespace or None)
         except Exception as exc:
             raise LoomingError(f"cannot start the ROS 2 node '{self.node_name}': {exc}") from None
         self._pubs["cmd"] = self.node.create_publisher(Twist, self.cmd_topic, 10)
-        for key, topic in (("takeoff", self.takeoff_topic), ("land", self.land_topic)):
+        for key, topic in (("takeoff", self.takeoff_topic), ("land", self.land_topic),
+                           ("emergency", self.emergency_topic)):
             if topic:
                 self._pubs[key] = self.node.create_publisher(Empty, topic, 10)
         if self.obstacles_topic:
             self._pubs["obstacles"] = self.node.create_publisher(String, self.obstacles_topic, 10)
-        if self.image_topic:
+        if self.image_topic and self.on_image is not None:
             msg_type = CompressedImage if self.compressed else Image
             self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
         self._executor = SingleThreadedExecutor(context=self._context)
@@ -158,6 +159,9 @@ class Ros2Link:
 
     # -- publishing ------------------------------------------------------------------------------
     def velocity(self, velocity: Velocity) -> None:
+        """Send a body velocity (m/s, rad/s), clamped to the ``ros2`` limits."""
+        c = self.cfg
+        velocity = velocity.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
         msg = self._Twist()
         msg.linear.x, msg.linear.y, msg.linear.z = (velocity.vx_mps, velocity.vy_mps,
                                                     velocity.vz_mps)
@@ -171,6 +175,10 @@ class Ros2Link:
     def land(self) -> None:
         if "land" in self._pubs:
             self._pubs["land"].publish(self._Empty())
+
+    def emergency(self) -> None:
+        if "emergency" in self._pubs:
+            self._pubs["emergency"].publish(self._Empty())
 
     def obstacles(self, result: FrameResult) -> None:
         if "obstacles" in self._pubs:
@@ -201,19 +209,18 @@ class Ros2Node:
     """The looming avoidance node for ROS 2.
 
     Args:
-        config: looming configuration (``safety`` and ``decision`` limits apply).
+        config: looming configuration (``ros2`` topics; ``safety`` and ``decision`` limits).
         mode: pipeline mode.
-        image_topic: camera topic.
         takeoff: publish a takeoff when the first frame arrives.
-        **link: further :class:`Ros2Link` arguments (``cmd_topic``, ``land_topic``, ...).
+        domain_id: ROS domain, default from ``ROS_DOMAIN_ID``.
     """
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
-                 image_topic: str = "/camera/image_raw", takeoff: bool = False,
-                 **link: Any) -> None:
-        self.link = Ros2Link(image_topic=image_topic, **link)
-        self.core = AvoidanceCore(config, mode, on_result=self.link.obstacles)
-        self.link.on_image = self.core.put
+                 takeoff: bool = False, domain_id: int | None = None) -> None:
+        config = (config or Config()).validate()
+        self.core = AvoidanceCore(config, mode)
+        self.link = Ros2Link(config.ros2, on_image=self.core.put, domain_id=domain_id)
+        self.core.on_result = self.link.obstacles
         self.loop = CommandLoop(self.core, self.link, takeoff=takeoff)
 
     def start(self) -> None:
