@@ -8,6 +8,7 @@ Run in the ROS 1 environment:  bash scripts/install-ros1.sh
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -15,9 +16,10 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 
-from looming.config import Config
+from looming.config import Config, Ros1Config
 from looming.ros.ardrone import ArdroneScale
 from looming.types import Velocity
 
@@ -211,3 +213,68 @@ def test_stale_camera_gives_hover_then_land_never_forward(flight):
     assert peer.lands and peer.lands[0] > end_s, "no /ardrone/land after the camera stopped"
     assert peer.takeoffs and peer.takeoffs[0] < end_s, "no /ardrone/takeoff on the first frame"
     assert flight["returncode"] == 1, flight["log"]
+
+
+def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottle_frames):
+    """``Ros1Vehicle`` against plain rospy subscribers on ardrone_autonomy's topics (the peer
+    node of this process): fractions on /cmd_vel, takeoff / land / reset, and the front camera
+    as its video source. Runs after the flight (``flight``), as rospy has one node a process."""
+    from looming.errors import LoomingError
+    from looming.vehicles.ros1 import Ros1Vehicle
+
+    cfg = Config().ros1
+    got: dict[str, list] = {"cmd": [], "takeoff": [], "land": [], "reset": []}
+
+    def keep(bucket):
+        return bucket.append  # list.append is atomic under the GIL
+
+    lonely = Ros1Vehicle(MASTER_URI, Ros1Config(cmd_topic="/nobody/cmd_vel"),
+                         connect_timeout_s=0.5)
+    with pytest.raises(LoomingError, match="nothing subscribes to /nobody/cmd_vel"):
+        lonely.connect()
+    subs = [rospy.Subscriber("/cmd_vel", Twist, keep(got["cmd"]), queue_size=10),
+            rospy.Subscriber("/ardrone/takeoff", Empty, keep(got["takeoff"])),
+            rospy.Subscriber("/ardrone/land", Empty, keep(got["land"])),
+            rospy.Subscriber("/ardrone/reset", Empty, keep(got["reset"]))]
+    camera = rospy.Publisher("/ardrone/front/image_raw", Image, queue_size=1)
+    vehicle = Ros1Vehicle(MASTER_URI, cfg)
+
+    def until(cond, what):
+        deadline = time.monotonic() + 10
+        while not cond():
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            time.sleep(0.02)
+
+    try:
+        vehicle.connect()
+        until(lambda: all(vehicle.link._pubs[k].get_num_connections() > 0
+                          for k in ("takeoff", "land", "reset")), "the subscribers")
+        until(lambda: camera.get_num_connections() > 0, "the camera subscription")
+        assert vehicle.state().link_ok
+        vehicle.takeoff()
+        vehicle.send_velocity(Velocity(1.0, -5.0, 0.35, 0.0))
+        until(lambda: got["takeoff"] and got["cmd"], "takeoff and /cmd_vel")
+        m = got["cmd"][-1]
+        # -5 m/s sideways is beyond a full tilt: the pair is scaled to the unit circle
+        assert math.hypot(m.linear.x, m.linear.y) == pytest.approx(1.0)
+        assert m.linear.y / m.linear.x == pytest.approx(-5.0)
+        assert m.linear.z == pytest.approx(0.5)  # 0.35 m/s of a 0.7 m/s full climb
+        msg = Image()
+        msg.header.stamp = rospy.Time(7, 250_000_000)
+        frame = bottle_frames[3]
+        msg.height, msg.width = frame.image.shape[:2]
+        msg.encoding, msg.step = "rgb8", 3 * msg.width
+        msg.data = frame.image[:, :, ::-1].tobytes()
+        camera.publish(msg)
+        f = vehicle.video_source().latest.get(timeout_s=10)
+        assert f is not None and f.t_s == pytest.approx(7.25)
+        assert np.array_equal(f.image, frame.image)  # rgb8 from the drone, BGR inside
+        vehicle.land()
+        vehicle.emergency_stop()
+        until(lambda: got["land"] and got["reset"], "land and reset")
+        assert got["cmd"][-1].linear.x == 0.0  # landing sends a hover first
+    finally:
+        vehicle.close()
+        for s in subs:
+            s.unregister()
+        camera.unregister()

@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from looming.ros.image import encode_image
@@ -212,3 +213,77 @@ def test_stale_camera_gives_hover_then_land_never_forward(flight):
     assert peer.takeoffs and peer.takeoffs[0] < end_s, "no takeoff on the first frame"
     assert flight["returncode"] == 1, flight["log"]  # a fail-safe landing is not a success
     assert "landed" in flight["log"]
+
+
+def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
+    """``Ros2Vehicle`` against a plain rclpy "driver": commands arrive clamped, the camera topic
+    is its video source, and without a driver connect fails with one sentence."""
+    from looming.config import Ros2Config
+    from looming.errors import LoomingError
+    from looming.types import Velocity
+    from looming.vehicles.ros2 import Ros2Vehicle
+
+    cfg = Ros2Config(image_topic="camera", cmd_topic="cmd_vel", takeoff_topic="takeoff",
+                     land_topic="land", emergency_topic="emergency", node_name="looming_vehicle")
+    os.environ.update(ros2_env())
+    lonely = Ros2Vehicle("/nobody", cfg, domain_id=int(ROS_DOMAIN_ID), connect_timeout_s=0.5)
+    with pytest.raises(LoomingError, match="no ROS 2 driver subscribes to /nobody/cmd_vel"):
+        lonely.connect()
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ROS_DOMAIN_ID))
+    driver = rclpy.create_node("fake_driver", namespace="/drone1", context=context)
+    got: dict[str, list] = {"cmd_vel": [], "takeoff": [], "land": [], "emergency": []}
+    driver.create_subscription(Twist, "cmd_vel", got["cmd_vel"].append, 10)
+    for name in ("takeoff", "land", "emergency"):
+        driver.create_subscription(Empty, name, got[name].append, 10)
+    camera = driver.create_publisher(Image, "camera", qos_profile_sensor_data)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(driver)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)], daemon=True)
+    spinner.start()
+    vehicle = Ros2Vehicle("/drone1", cfg, domain_id=int(ROS_DOMAIN_ID))
+    try:
+        vehicle.connect()
+        assert vehicle.state().link_ok
+        source = vehicle.video_source()
+        assert source is not None and source.live
+
+        def until(cond, what):
+            deadline = time.monotonic() + 10
+            while not cond():
+                assert time.monotonic() < deadline, f"timed out waiting for {what}"
+                time.sleep(0.02)
+
+        until(lambda: camera.get_subscription_count() > 0, "the camera subscription")
+        vehicle.takeoff()
+        vehicle.send_velocity(Velocity(3.0, 4.0, -2.0, 5.0))  # beyond every ros2.max_* limit
+        until(lambda: got["takeoff"] and got["cmd_vel"], "takeoff and cmd_vel")
+        m = got["cmd_vel"][-1]
+        assert math.hypot(m.linear.x, m.linear.y) == pytest.approx(cfg.max_speed_mps)
+        assert m.linear.y / m.linear.x == pytest.approx(4.0 / 3.0)  # direction kept
+        assert (m.linear.z, m.angular.z) == (-cfg.max_vz_mps, cfg.max_yaw_rate_radps)
+        frame = grey_frames[10]
+        msg = Image()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 42, 500_000_000
+        msg.encoding, msg.height, msg.width, msg.step, msg.data = encode_image(frame.image)
+        for _ in range(50):  # best effort: resend until one arrives
+            camera.publish(msg)
+            f = source.latest.get(timeout_s=0.1)
+            if f is not None:
+                break
+        assert f is not None and f.t_s == pytest.approx(42.5)
+        assert np.array_equal(f.image, frame.image)
+        vehicle.land()
+        vehicle.emergency_stop()
+        until(lambda: got["land"] and got["emergency"], "land and emergency")
+        assert not vehicle.state().flying
+    finally:
+        vehicle.close()
+        stop.set()
+        spinner.join(timeout=2)
+        executor.shutdown(timeout_sec=1)
+        driver.destroy_node()
+        context.try_shutdown()

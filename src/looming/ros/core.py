@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Protocol
 
 import numpy as np
@@ -28,7 +28,7 @@ import numpy as np
 from looming.config import Config, Mode
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.perception.pipeline import Pipeline
-from looming.sources.base import Frame
+from looming.sources.base import Frame, Source
 from looming.sources.files import LatestFrame
 from looming.types import Command, ControlOutput, FrameResult, Velocity
 
@@ -231,3 +231,35 @@ class CommandLoop:
     def landed(self) -> bool:
         """A land command has been sent."""
         return self.land_sent_s is not None
+
+
+class RosImageSource(Source):
+    """A live source fed by a ROS image subscription (latest-frame: a slow consumer drops frames,
+    never queues them). Ends when closed, or when no frame came for ``timeout_s``.
+
+    Feed it with :meth:`put` from the subscription callback.
+    """
+
+    live = True
+
+    def __init__(self, name: str, timeout_s: float = 5.0) -> None:
+        self.name = name
+        self.timeout_s = timeout_s
+        self.latest = LatestFrame()
+        self._index = 0
+
+    def put(self, image: np.ndarray, t_s: float) -> None:
+        self.latest.put(Frame(image, t_s, self._index))
+        self._index += 1
+
+    def frames(self) -> Iterator[Frame]:
+        while True:
+            frame = self.latest.get(timeout_s=self.timeout_s)
+            if frame is None:
+                if self._index == 0:
+                    log.warning("no image on %s within %.1f s", self.name, self.timeout_s)
+                return
+            yield frame
+
+    def close(self) -> None:
+        self.latest.close()
