@@ -114,16 +114,25 @@ class Ros1Link:
         from std_msgs.msg import Empty, String
 
         self._Twist, self._Empty, self._String = Twist, Empty, String
+        import rosgraph.names
+
+        for topic in [*self.topics.values(), self.image_topic]:
+            if topic and not rosgraph.names.is_legal_name(topic):
+                raise LoomingError(f"'{topic}' is not a legal ROS 1 topic name")
         ensure_node(self.node_name)
         types = {"cmd": Twist, "takeoff": Empty, "land": Empty, "reset": Empty,
                  "obstacles": String}
-        for key, topic in self.topics.items():
-            if topic:
-                self._pubs[key] = rospy.Publisher(topic, types[key], queue_size=1)
-        if self.image_topic and self.on_image is not None:
-            msg_type = CompressedImage if self.compressed else Image
-            self._subs.append(rospy.Subscriber(self.image_topic, msg_type, self._image_cb,
-                                               queue_size=1, buff_size=IMAGE_BUFF_SIZE))
+        try:
+            for key, topic in self.topics.items():
+                if topic:
+                    self._pubs[key] = rospy.Publisher(topic, types[key], queue_size=1)
+            if self.image_topic and self.on_image is not None:
+                msg_type = CompressedImage if self.compressed else Image
+                self._subs.append(rospy.Subscriber(self.image_topic, msg_type, self._image_cb,
+                                                   queue_size=1, buff_size=IMAGE_BUFF_SIZE))
+        except (ValueError, rospy.exceptions.ROSException) as exc:
+            self.close()
+            raise LoomingError(f"cannot set up the ROS 1 node: {exc}") from None
         log.info("ROS 1 node %s: %s -> %s", rospy.get_name(), self.image_topic,
                  self.topics["cmd"])
 

@@ -113,16 +113,22 @@ class Ros2Link:
                                           namespace=self.namespace or None)
         except Exception as exc:
             raise LoomingError(f"cannot start the ROS 2 node '{self.node_name}': {exc}") from None
-        self._pubs["cmd"] = self.node.create_publisher(Twist, self.cmd_topic, 10)
-        for key, topic in (("takeoff", self.takeoff_topic), ("land", self.land_topic),
-                           ("emergency", self.emergency_topic)):
-            if topic:
-                self._pubs[key] = self.node.create_publisher(Empty, topic, 10)
-        if self.obstacles_topic:
-            self._pubs["obstacles"] = self.node.create_publisher(String, self.obstacles_topic, 10)
-        if self.image_topic and self.on_image is not None:
-            msg_type = CompressedImage if self.compressed else Image
-            self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
+        try:
+            self._pubs["cmd"] = self.node.create_publisher(Twist, self.cmd_topic, 10)
+            for key, topic in (("takeoff", self.takeoff_topic), ("land", self.land_topic),
+                               ("emergency", self.emergency_topic)):
+                if topic:
+                    self._pubs[key] = self.node.create_publisher(Empty, topic, 10)
+            if self.obstacles_topic:
+                self._pubs["obstacles"] = self.node.create_publisher(String, self.obstacles_topic, 10)
+            if self.image_topic and self.on_image is not None:
+                msg_type = CompressedImage if self.compressed else Image
+                self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
+        except Exception as exc:  # rclpy's invalid-name errors name the bad topic
+            self.node.destroy_node()
+            self._context.try_shutdown()
+            self._context = None
+            raise LoomingError(f"cannot set up the ROS 2 node '{self.node_name}': {exc}") from None
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f"rclpy-{self.node_name}",
