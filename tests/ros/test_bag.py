@@ -220,3 +220,15 @@ def test_looming_run_on_a_bag_decides_as_on_the_video(tmp_path, bottle_clip, bot
     assert main(["run", str(bag), "--topic", "/front/image_raw", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert "has no topic /front/image_raw (image topics: /camera/image_raw)" in err
+
+
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap"])
+def test_looming_run_reads_every_bag_kind(tmp_path, storage, capsys):
+    path = bag_path(tmp_path, storage)
+    write_bag(path, synthetic_frames(8), "/camera/image_raw", storage=storage, t0_s=T0_S)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--topic", "/camera/image_raw", "--out", str(out),
+                 "--no-video", "--no-progress"]) == 0
+    recs = _records(out)
+    assert [r["frame"] for r in recs] == list(range(8))
+    assert [r["t_s"] for r in recs] == pytest.approx([i / 15.0 for i in range(8)], abs=1e-6)
