@@ -287,3 +287,59 @@ def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
         executor.shutdown(timeout_sec=1)
         driver.destroy_node()
         context.try_shutdown()
+
+
+def test_looming_fly_with_the_ros2_vehicle(grey_frames, tmp_path):
+    """``fly("ros2", ...)`` (what ``looming fly --vehicle ros2`` runs) against a plain rclpy
+    driver streaming the clip at 30 fps: it takes off, steers away, and lands when the camera
+    stops."""
+    from looming.config import Config
+    from looming.fly import fly
+
+    os.environ.update(ros2_env())
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ROS_DOMAIN_ID))
+    driver = rclpy.create_node("fly_driver", namespace="/drone2", context=context)
+    got: dict[str, list] = {"cmd_vel": [], "takeoff": [], "land": []}
+    driver.create_subscription(Twist, "cmd_vel", got["cmd_vel"].append, 100)
+    for name in ("takeoff", "land"):
+        driver.create_subscription(Empty, name, got[name].append, 10)
+    camera = driver.create_publisher(Image, "camera", qos_profile_sensor_data)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(driver)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)], daemon=True)
+    spinner.start()
+
+    def stream() -> None:
+        while camera.get_subscription_count() == 0 and not stop.is_set():
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for frame in grey_frames:
+            msg = Image()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
+                int(round((T0_S + frame.t_s) * 1e9)), 1_000_000_000)
+            msg.encoding, msg.height, msg.width, msg.step, msg.data = encode_image(frame.image)
+            camera.publish(msg)
+            time.sleep(1 / 30)
+
+    streamer = threading.Thread(target=stream, daemon=True)
+    streamer.start()
+    cfg = Config()
+    cfg.ros2.image_topic, cfg.ros2.node_name = "camera", "looming_fly"
+    cfg.safety.land_after_s = LAND_AFTER_S
+    try:
+        summary = fly("ros2", "/drone2", None, tmp_path / "flight", cfg, MODE,
+                      handle_signals=False)
+    finally:
+        stop.set()
+        streamer.join(timeout=10)
+        spinner.join(timeout=2)
+        executor.shutdown(timeout_sec=1)
+        driver.destroy_node()
+        context.try_shutdown()
+    assert summary["processed"] >= len(grey_frames) // 2, summary
+    assert got["takeoff"] and got["land"]
+    assert any(abs(m.linear.y) >= 0.1 for m in got["cmd_vel"]), "never steered"
+    assert (got["cmd_vel"][-1].linear.x, got["cmd_vel"][-1].linear.y) == (0.0, 0.0)
