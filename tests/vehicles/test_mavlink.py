@@ -156,7 +156,7 @@ def test_unknown_vehicle_lists_the_valid_ones(capsys):
     from looming._cli.main import main
     from looming.vehicles.registry import UnknownVehicleError, make_vehicle
 
-    with pytest.raises(ValueError, match="choose one of ardrone, mavlink, tello"):
+    with pytest.raises(ValueError, match="choose one of ardrone, mavlink, ros1, ros2, tello"):
         make_vehicle("crazyflie", "x")
     assert issubclass(UnknownVehicleError, ValueError)
     assert main(["fly", "--vehicle", "telo", "--connect", "x", "--dry-run"]) == 2

@@ -32,7 +32,6 @@ from looming.types import FrameResult, Velocity
 
 log = logging.getLogger(__name__)
 
-PURPOSE = "The ROS 1 node"
 #: rospy's receive buffer for image topics: the default 64 kB makes large images lag.
 IMAGE_BUFF_SIZE = 2**24
 #: how long :func:`ensure_node` waits for the master, s.

@@ -25,26 +25,35 @@ from typing import Any
 import numpy as np
 
 from looming.config import Config, Mode, Ros2Config
-from looming.errors import LoomingError, require
+from looming.errors import LoomingError
 from looming.ros.core import AvoidanceCore, CommandLoop
 from looming.ros.image import decode_compressed, decode_image, stamp_to_s
 from looming.types import FrameResult, Velocity
 
 log = logging.getLogger(__name__)
 
-PURPOSE = "The ROS 2 node"
 #: depth of the image subscription: only the newest frame matters.
 IMAGE_QUEUE_DEPTH = 1
 
 
 def _rclpy() -> Any:
-    return require("rclpy", "ros-rclpy", "ros2", PURPOSE)
+    try:
+        import rclpy
+    except ImportError:
+        raise LoomingError(
+            "the ROS 2 node needs rclpy, which this Python cannot import: run "
+            "bash scripts/install-ros2.sh and use .venv-ros2/bin/looming (rclpy from pip, "
+            "pip install 'looming[ros2]', wants a venv of its own), or source a ROS 2 installation"
+        ) from None
+    return rclpy
 
 
 def image_qos() -> Any:
     """Sensor-data QoS (best effort, volatile) keeping only the newest frame. A best-effort
     subscription receives from reliable and best-effort camera drivers alike."""
-    qos = require("rclpy.qos", "ros-rclpy", "ros2", PURPOSE)
+    _rclpy()
+    import rclpy.qos as qos
+
     return qos.QoSProfile(
         history=qos.HistoryPolicy.KEEP_LAST, depth=IMAGE_QUEUE_DEPTH,
         reliability=qos.ReliabilityPolicy.BEST_EFFORT, durability=qos.DurabilityPolicy.VOLATILE,
