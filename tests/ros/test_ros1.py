@@ -278,3 +278,49 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
         for s in subs:
             s.unregister()
         camera.unregister()
+
+
+def test_looming_fly_with_the_ros1_vehicle(flight, master, bottle_frames, tmp_path):
+    """``fly("ros1", MASTER_URI)`` (``looming fly --vehicle ros1``) with plain rospy on
+    ardrone_autonomy's topics streaming the clip (rgb8) at 30 fps: takeoff, steering in
+    fractions, and a landing when the camera stops."""
+    from looming.fly import fly
+
+    got: dict[str, list] = {"cmd": [], "takeoff": [], "land": []}
+    subs = [rospy.Subscriber("/cmd_vel", Twist, got["cmd"].append, queue_size=100),
+            rospy.Subscriber("/ardrone/takeoff", Empty, got["takeoff"].append),
+            rospy.Subscriber("/ardrone/land", Empty, got["land"].append)]
+    camera = rospy.Publisher("/ardrone/front/image_raw", Image, queue_size=1)
+    stop = threading.Event()
+
+    def stream() -> None:
+        while camera.get_num_connections() == 0 and not stop.is_set():
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for frame in bottle_frames:
+            msg = Image()
+            msg.header.stamp = rospy.Time.from_sec(T0_S + frame.t_s)
+            msg.height, msg.width = frame.image.shape[:2]
+            msg.encoding, msg.step = "rgb8", 3 * msg.width
+            msg.data = frame.image[:, :, ::-1].tobytes()
+            camera.publish(msg)
+            time.sleep(1 / 30)
+
+    streamer = threading.Thread(target=stream, daemon=True)
+    streamer.start()
+    cfg = Config()
+    cfg.safety.land_after_s = LAND_AFTER_S
+    try:
+        summary = fly("ros1", MASTER_URI, None, tmp_path / "flight", cfg, MODE,
+                      handle_signals=False)
+    finally:
+        stop.set()
+        streamer.join(timeout=10)
+        for s in subs:
+            s.unregister()
+        camera.unregister()
+    assert summary["processed"] >= len(bottle_frames) // 2, summary
+    assert got["takeoff"] and got["land"]
+    assert all(-1.0 <= v <= 1.0 for m in got["cmd"] for v in (m.linear.x, m.linear.y))
+    assert any(abs(m.linear.y) >= 0.05 for m in got["cmd"]), "never steered"
+    assert (got["cmd"][-1].linear.x, got["cmd"][-1].linear.y) == (0.0, 0.0)
