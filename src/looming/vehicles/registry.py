@@ -21,6 +21,12 @@ VEHICLES: dict[str, tuple[str, str, str, str]] = {
                 "PX4 or ArduPilot over MAVLink 2; ADDRESS = a pymavlink connection string"),
     "ardrone": ("looming.vehicles.ardrone", "ArdroneVehicle", "ardrone",
                 "Parrot AR.Drone 2.0 (AT commands, navdata, PaVE video); ADDRESS = HOST"),
+    "ros2": ("looming.vehicles.ros2", "Ros2Vehicle", "ros2",
+             "a ROS 2 driver (Twist on cmd_vel, Empty takeoff/land, its camera topic; needs "
+             ".venv-ros2); ADDRESS = the drone's namespace, / for none"),
+    "ros1": ("looming.vehicles.ros1", "Ros1Vehicle", "ros1",
+             "AR.Drone 2.0 through ardrone_autonomy on ROS 1 (needs .venv-ros1); ADDRESS = the "
+             "ROS master URI"),
 }
 
 
