@@ -1,0 +1,84 @@
+"""Velocity-tracking vehicle model: the body velocity follows the commanded one with a
+first-order lag (time constant ``tau_s``), with acceleration, speed and yaw-rate limits.
+
+It takes the same :class:`~looming.types.Velocity` (body FLU) that real vehicles take. The physics
+rate is separate from the camera and control rates; :func:`check_rates` makes sure it divides.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from looming.errors import LoomingError
+from looming.sim.scenario import DroneSpec
+from looming.types import Velocity
+
+
+def check_rates(physics_hz: float, *rates_hz: float) -> list[int]:
+    """Physics steps per period of each rate; raises when a rate does not divide the physics rate."""
+    steps = []
+    for rate in rates_hz:
+        n = physics_hz / rate
+        if rate <= 0 or n < 1 or abs(n - round(n)) > 1e-9:
+            raise LoomingError(
+                f"the physics rate {physics_hz:g} Hz must be a whole multiple of {rate:g} Hz "
+                "(camera fps and control rate); change drone.physics_hz or camera.fps")
+        steps.append(int(round(n)))
+    return steps
+
+
+@dataclass
+class DroneState:
+    """Position ``(x, y, z)`` m, yaw rad (from x toward y), world velocity m/s, yaw rate rad/s."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    vz: float = 0.0
+    yaw_rate: float = 0.0
+
+
+class Dynamics:
+    """First-order velocity tracking, integrated at ``spec.physics_hz``."""
+
+    def __init__(self, spec: DroneSpec, start: tuple[float, float, float]) -> None:
+        self.spec = spec
+        self.dt_s = 1.0 / spec.physics_hz
+        self.state = DroneState(*start, yaw=math.radians(spec.yaw_deg))
+        self.command = Velocity()
+
+    def set_command(self, velocity: Velocity) -> None:
+        s = self.spec
+        self.command = velocity.clamped(s.max_speed_mps, s.max_speed_mps, s.max_yaw_rate_radps)
+
+    def step(self) -> DroneState:
+        """Advance one physics step."""
+        s, st, cmd, dt = self.spec, self.state, self.command, self.dt_s
+        c, sn = math.cos(st.yaw), math.sin(st.yaw)
+        # commanded body velocity in the world frame
+        tx = c * cmd.vx_mps - sn * cmd.vy_mps
+        ty = sn * cmd.vx_mps + c * cmd.vy_mps
+        tz = cmd.vz_mps
+        k = 1.0 - math.exp(-dt / s.tau_s)
+        ax, ay, az = ((tx - st.vx) * k / dt, (ty - st.vy) * k / dt, (tz - st.vz) * k / dt)
+        a = math.sqrt(ax * ax + ay * ay + az * az)
+        if a > s.max_accel_mps2:
+            f = s.max_accel_mps2 / a
+            ax, ay, az = ax * f, ay * f, az * f
+        st.vx += ax * dt
+        st.vy += ay * dt
+        st.vz += az * dt
+        speed = math.hypot(st.vx, st.vy)
+        if speed > s.max_speed_mps:
+            st.vx *= s.max_speed_mps / speed
+            st.vy *= s.max_speed_mps / speed
+        st.yaw_rate += (cmd.yaw_rate_radps - st.yaw_rate) * k
+        st.x += st.vx * dt
+        st.y += st.vy * dt
+        st.z = max(0.0, st.z + st.vz * dt)
+        st.yaw += st.yaw_rate * dt
+        return st

@@ -1,0 +1,220 @@
+"""Procedural textures for the simulator, made with numpy (no image files needed).
+
+Each function returns a ``(H, W, 3) uint8`` **BGR** image; ``seed`` varies the pattern (texture
+variation between runs), ``tone`` the colour. :func:`get` builds a texture by name and caches it;
+a name ending in ``.png``/``.jpg`` is read from that file instead.
+
+Names: ``bark``, ``bark-light``, ``bark-dark``, ``canopy``, ``grass``, ``asphalt``, ``paint-red``,
+``paint-blue``, ``paint-white``, ``paint-grey``, ``paint-green``, ``glass``, ``tyre``, ``crate``,
+``brick``, ``backdrop``, ``sky``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from looming.sim.scenario import ScenarioError
+
+
+def noise(shape: tuple[int, int], cells: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
+    """``shape`` float32 smooth noise in about [-1, 1]: a ``cells`` random grid, upsampled (cubic),
+    wrapping at the borders so the texture tiles."""
+    ch, cw = max(1, cells[0]), max(1, cells[1])
+    g = rng.standard_normal((ch, cw)).astype(np.float32)
+    g = np.pad(g, ((2, 2), (2, 2)), mode="wrap")
+    h, w = shape
+    big = cv2.resize(g, (int(w * (cw + 4) / cw), int(h * (ch + 4) / ch)),
+                     interpolation=cv2.INTER_CUBIC)
+    oy, ox = (big.shape[0] - h) // 2, (big.shape[1] - w) // 2
+    return big[oy : oy + h, ox : ox + w]
+
+
+def fractal(shape: tuple[int, int], base: tuple[int, int], octaves: int, rng: np.random.Generator,
+            gain: float = 0.55) -> np.ndarray:
+    """Sum of ``octaves`` noises, each twice as fine; normalised to unit std."""
+    out = np.zeros(shape, np.float32)
+    amp = 1.0
+    for o in range(octaves):
+        out += amp * noise(shape, (base[0] * 2**o, base[1] * 2**o), rng)
+        amp *= gain
+    return out / (out.std() + 1e-6)
+
+
+def _colour(grey: np.ndarray, bgr_dark: tuple[float, float, float],
+            bgr_light: tuple[float, float, float]) -> np.ndarray:
+    """Map ``grey`` in [0, 1] onto a colour ramp, ``(H, W, 3) uint8`` BGR."""
+    g = np.clip(grey, 0.0, 1.0)[..., None]
+    img = np.asarray(bgr_dark, np.float32) * (1 - g) + np.asarray(bgr_light, np.float32) * g
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def bark(seed: int, tone: str = "") -> np.ndarray:
+    """Bark: vertical ridges and furrows with knots (tiles vertically and around)."""
+    rng = np.random.default_rng(seed)
+    h, w = 512, 256
+    ridges = fractal((h, w), (3, 24), 4, rng)  # stretched: long vertical furrows
+    detail = fractal((h, w), (32, 32), 3, rng)
+    furrow = np.clip(0.5 + 0.28 * ridges + 0.12 * detail, 0, 1)
+    furrow = np.where(ridges < -0.7, furrow * 0.45, furrow)  # deep dark cracks
+    ramps = {"": ((22, 34, 52), (120, 150, 175)), "light": ((60, 80, 100), (175, 195, 210)),
+             "dark": ((12, 18, 28), (80, 100, 120))}
+    img = _colour(furrow, *ramps.get(tone, ramps[""]))
+    for _ in range(int(rng.integers(3, 7))):  # knots and moss patches
+        cx, cy = int(rng.integers(0, w)), int(rng.integers(0, h))
+        rx, ry = int(rng.integers(6, 16)), int(rng.integers(10, 26))
+        col = (20, 30, 40) if rng.random() < 0.6 else (40, 110, 70)
+        cv2.ellipse(img, (cx, cy), (rx, ry), 0, 0, 360, col, -1, cv2.LINE_AA)
+    return img
+
+
+def canopy(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    n = fractal((256, 256), (8, 8), 4, rng, gain=0.7)
+    return _colour(0.5 + 0.3 * n, (15, 45, 20), (60, 160, 90))
+
+
+def grass(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    big = fractal((512, 512), (4, 4), 2, rng)
+    fine = fractal((512, 512), (64, 64), 2, rng)
+    img = _colour(0.5 + 0.16 * big + 0.18 * fine, (25, 80, 45), (70, 165, 120))
+    return img
+
+
+def asphalt(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    big = fractal((512, 512), (4, 4), 2, rng)
+    fine = rng.standard_normal((512, 512)).astype(np.float32)
+    fine = cv2.GaussianBlur(fine, (0, 0), 0.8)
+    g = np.clip(0.45 + 0.08 * big + 0.10 * fine / (fine.std() + 1e-6), 0, 1)
+    return _colour(g, (60, 60, 62), (150, 150, 155))
+
+
+PAINTS = {"red": (40, 40, 170), "blue": (150, 70, 30), "white": (215, 215, 215),
+          "grey": (125, 120, 118), "green": (60, 110, 40), "black": (35, 35, 35),
+          "yellow": (40, 180, 210)}
+
+
+def paint(seed: int, colour: str) -> np.ndarray:
+    """Car body side: paint with a soft sheen, door seams, handles and dirt near the sill."""
+    rng = np.random.default_rng(seed)
+    h, w = 128, 512
+    base = np.asarray(PAINTS.get(colour, PAINTS["red"]), np.float32)
+    sheen = 0.85 + 0.25 * np.linspace(1, 0, h, dtype=np.float32)[:, None]
+    n = 0.04 * fractal((h, w), (4, 16), 2, rng)
+    img = np.clip(base[None, None, :] * (sheen + n)[..., None], 0, 255).astype(np.uint8)
+    dark = tuple(int(v * 0.35) for v in base)
+    for fx in (0.30, 0.52, 0.74):  # door seams
+        x = int(fx * w + rng.integers(-6, 7))
+        cv2.line(img, (x, 8), (x, h - 18), dark, 2, cv2.LINE_AA)
+    for fx in (0.40, 0.63):  # handles
+        x = int(fx * w)
+        cv2.rectangle(img, (x, 34), (x + 22, 42), dark, -1)
+    cv2.line(img, (0, 60), (w, 60), dark, 1, cv2.LINE_AA)  # crease
+    dirt = np.clip(fractal((h, w), (2, 32), 2, rng), 0, None)[..., None]
+    ramp = np.linspace(0, 1, h, dtype=np.float32)[:, None, None] ** 4
+    img = np.clip(img * (1 - 0.5 * ramp * (0.5 + 0.5 * dirt)), 0, 255).astype(np.uint8)
+    for fx in (0.0, 1.0):  # lights at the ends
+        x = int(fx * (w - 30))
+        cv2.rectangle(img, (x, 20), (x + 30, 44), (60, 200, 230) if fx else (40, 40, 200), -1)
+    return img
+
+
+def glass(seed: int) -> np.ndarray:
+    """Cabin: dark windows with reflections between body-coloured pillars."""
+    rng = np.random.default_rng(seed)
+    h, w = 128, 512
+    refl = fractal((h, w), (2, 8), 3, rng)
+    img = _colour(0.35 + 0.18 * refl, (25, 22, 20), (120, 110, 100))
+    for fx in (0.0, 0.33, 0.62, 0.97):  # pillars
+        x = int(fx * w)
+        cv2.rectangle(img, (x - 10, 0), (x + 10, h), (30, 30, 30), -1)
+    cv2.rectangle(img, (0, 0), (w, 10), (30, 30, 30), -1)
+    return img
+
+
+def tyre(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    img = _colour(0.2 + 0.08 * fractal((64, 256), (4, 32), 2, rng), (10, 10, 10), (90, 90, 90))
+    img[:, ::16] = (60, 60, 60)
+    return img
+
+
+def crate(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    g = fractal((256, 256), (2, 16), 3, rng)
+    img = _colour(0.55 + 0.2 * g, (30, 70, 110), (110, 170, 210))
+    for y in range(0, 256, 64):
+        cv2.line(img, (0, y), (255, y), (20, 40, 60), 3)
+    cv2.line(img, (0, 0), (255, 255), (20, 40, 60), 6)
+    return img
+
+
+def brick(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    img = np.full((256, 256, 3), (170, 175, 180), np.uint8)
+    for row in range(8):
+        off = 16 if row % 2 else 0
+        for col in range(-1, 8):
+            x0, y0 = col * 32 + off + 2, row * 32 + 2
+            c = np.array((40, 60, 140)) * rng.uniform(0.7, 1.2)
+            cv2.rectangle(img, (x0, y0), (x0 + 28, y0 + 28), tuple(int(v) for v in c), -1)
+    return img
+
+
+def sky(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    h, w = 256, 1024
+    t = np.linspace(0, 1, h, dtype=np.float32)[:, None]
+    base = np.asarray((235, 200, 160), np.float32) * (1 - t) + np.asarray((250, 235, 215), np.float32) * t
+    clouds = np.clip(fractal((h, w), (3, 12), 4, rng) - 0.4, 0, None)[..., None]
+    img = base[:, None, :] * (1 - 0.5 * np.minimum(clouds, 1)) + 255 * 0.5 * np.minimum(clouds, 1)
+    return np.clip(np.broadcast_to(img, (h, w, 3)), 0, 255).astype(np.uint8)
+
+
+def backdrop(seed: int) -> np.ndarray:
+    """A panorama strip: sky above a tree line with trunks (wraps around horizontally)."""
+    rng = np.random.default_rng(seed)
+    h, w = 512, 2048
+    img = sky(seed)
+    img = cv2.resize(img, (w, h), interpolation=cv2.INTER_LINEAR)
+    top = 0.45 + 0.12 * noise((1, w), (1, 24), rng)[0] + 0.08 * noise((1, w), (1, 96), rng)[0]
+    rows = np.arange(h, dtype=np.float32)[:, None] / h
+    leaf = fractal((h, w), (16, 64), 3, rng, gain=0.7)
+    foliage = _colour(0.45 + 0.25 * leaf, (20, 55, 25), (70, 150, 95))
+    inside = rows >= top[None, :]
+    img = np.where(inside[..., None], foliage, img)
+    for _ in range(60):  # trunks under the crowns
+        x = int(rng.integers(0, w))
+        cv2.rectangle(img, (x, int(h * 0.75)), (x + int(rng.integers(3, 9)), h),
+                      (30, 45, 60), -1)
+    return img
+
+
+_BUILDERS = {
+    "bark": lambda s: bark(s), "bark-light": lambda s: bark(s, "light"),
+    "bark-dark": lambda s: bark(s, "dark"), "canopy": canopy, "grass": grass, "asphalt": asphalt,
+    "glass": glass, "tyre": tyre, "crate": crate, "brick": brick, "sky": sky, "backdrop": backdrop,
+    **{f"paint-{c}": (lambda s, c=c: paint(s, c)) for c in PAINTS},
+}
+
+NAMES = tuple(_BUILDERS)
+
+
+@lru_cache(maxsize=64)
+def get(name: str, seed: int = 0) -> np.ndarray:
+    """The texture ``name`` (``(H, W, 3) uint8`` BGR), varied by ``seed``; cached."""
+    if name.lower().endswith((".png", ".jpg", ".jpeg")):
+        img = cv2.imread(name, cv2.IMREAD_COLOR)
+        if img is None:
+            raise ScenarioError(f"texture file {name} cannot be read")
+        return img
+    if name not in _BUILDERS:
+        raise ScenarioError(f"unknown texture '{name}': choose one of {', '.join(NAMES)} "
+                            "or give a .png file")
+    img = _BUILDERS[name](seed)
+    img.setflags(write=False)
+    return img
