@@ -8,6 +8,8 @@ rate is separate from the camera and control rates; :func:`check_rates` makes su
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import dataclass
 
 from looming.errors import LoomingError
@@ -40,16 +42,23 @@ class DroneState:
     vy: float = 0.0
     vz: float = 0.0
     yaw_rate: float = 0.0
+    pitch: float = 0.0  # rad, nose up positive (tilt from acceleration plus wobble)
+    roll: float = 0.0  # rad, left side up positive
 
 
 class Dynamics:
     """First-order velocity tracking, integrated at ``spec.physics_hz``."""
 
-    def __init__(self, spec: DroneSpec, start: tuple[float, float, float]) -> None:
+    GRAVITY_MPS2 = 9.81
+
+    def __init__(self, spec: DroneSpec, start: tuple[float, float, float],
+                 rng: np.random.Generator | None = None) -> None:
         self.spec = spec
         self.dt_s = 1.0 / spec.physics_hz
         self.state = DroneState(*start, yaw=math.radians(spec.yaw_deg))
         self.command = Velocity()
+        self.rng = rng or np.random.default_rng(0)
+        self._wobble = [0.0, 0.0]  # pitch, roll, rad (Ornstein-Uhlenbeck)
 
     def set_command(self, velocity: Velocity) -> None:
         s = self.spec
@@ -81,4 +90,14 @@ class Dynamics:
         st.y += st.vy * dt
         st.z = max(0.0, st.z + st.vz * dt)
         st.yaw += st.yaw_rate * dt
+        # attitude: a quadrotor tilts to accelerate (nose down to speed up), and wobbles
+        a_fwd = c * ax + sn * ay
+        a_left = -sn * ax + c * ay
+        if s.wobble_deg > 0:
+            theta = dt / s.wobble_tau_s
+            sigma = math.radians(s.wobble_deg) * math.sqrt(2 * theta)
+            self._wobble = [w * (1 - theta) + sigma * float(self.rng.standard_normal())
+                            for w in self._wobble]
+        st.pitch = -math.atan2(a_fwd, self.GRAVITY_MPS2) + self._wobble[0]
+        st.roll = -math.atan2(a_left, self.GRAVITY_MPS2) + self._wobble[1]
         return st

@@ -291,10 +291,13 @@ class Renderer:
 
     # -- frames -----------------------------------------------------------------------------
 
-    def render(self, x: float, y: float, z: float, yaw_rad: float) -> np.ndarray:
-        """The camera's view from ``(x, y, z)`` m with yaw ``yaw_rad``: ``(H, W, 3) uint8`` BGR."""
+    def render(self, x: float, y: float, z: float, yaw_rad: float, pitch_rad: float = 0.0,
+               roll_rad: float = 0.0) -> np.ndarray:
+        """The camera's view from ``(x, y, z)`` m with yaw ``yaw_rad`` (and the body's pitch,
+        nose up, and roll, left side up): ``(H, W, 3) uint8`` BGR."""
         self.cam.setPos(*_p(x, y, z))
-        self.cam.setHpr(math.degrees(yaw_rad), self.camera_spec.pitch_deg, 0.0)
+        self.cam.setHpr(math.degrees(yaw_rad), self.camera_spec.pitch_deg
+                        + math.degrees(pitch_rad), math.degrees(roll_rad))
         self.engine.renderFrame()
         data = self.tex.getRamImageAs("BGR")
         h, w = self.tex.getYSize(), self.tex.getXSize()

@@ -79,17 +79,17 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
     pipeline = None if script is not None else Pipeline(cfg, mode)
     rng = np.random.default_rng([setup.seed[0], setup.seed[1], 7])
     camera = CameraModel(cam, rng)
-    dyn = Dynamics(d, setup.start)
+    dyn = Dynamics(d, setup.start, np.random.default_rng([setup.seed[0], setup.seed[1], 11]))
     world = World(setup.obstacles, d.radius_m)
     path: list[list[float]] = []
     commands: list[list[Any]] = []
-    history: list[tuple[float, float, float, float, float]] = []  # t, x, y, z, yaw per step
+    history: list[tuple[float, ...]] = []  # t, x, y, z, yaw, pitch, roll per step
     end, hit, t, step, frames = "timeout", None, 0.0, 0, 0
     renderer = Renderer(cam, scenario.scene, setup.obstacles, setup.texture_seed,
                         setup.light_azimuth_deg)
     try:
         st = dyn.state
-        history.append((0.0, st.x, st.y, st.z, st.yaw))
+        history.append((0.0, st.x, st.y, st.z, st.yaw, st.pitch, st.roll))
         max_steps = int(math.ceil(d.max_time_s * d.physics_hz))
         while step <= max_steps:
             if step % steps_per_frame == 0:
@@ -115,7 +115,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             st = dyn.step()
             step += 1
             t = step / d.physics_hz
-            history.append((t, st.x, st.y, st.z, st.yaw))
+            history.append((t, st.x, st.y, st.z, st.yaw, st.pitch, st.roll))
             if len(history) > 4 * steps_per_frame:
                 history.pop(0)
             hit = world.step(st.x, st.y, st.z)
@@ -143,12 +143,12 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
     )
 
 
-def _pose_at(history: list[tuple[float, float, float, float, float]],
-             t: float) -> tuple[float, float, float, float]:
-    """The pose at time ``t`` from the recent physics steps (the nearest earlier one)."""
+def _pose_at(history: list[tuple[float, ...]], t: float) -> tuple[float, ...]:
+    """The pose ``(x, y, z, yaw, pitch, roll)`` at time ``t`` from the recent physics steps
+    (the nearest earlier one)."""
     for row in reversed(history):
         if row[0] <= t + 1e-9:
-            return row[1], row[2], row[3], row[4]
+            return row[1:]
     return history[0][1:]
 
 

@@ -50,6 +50,8 @@ class DroneSpec:
     max_accel_mps2: float = 3.0
     max_speed_mps: float = 2.0
     max_yaw_rate_radps: float = 1.5
+    wobble_deg: float = 1.0
+    wobble_tau_s: float = 0.4
 
 
 @dataclass(frozen=True)
@@ -167,7 +169,7 @@ _REQUIRED = {
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
 }
 _POSITIVE = {"speed_mps", "radius_m", "max_time_s", "physics_hz", "tau_s", "max_accel_mps2",
-             "max_speed_mps", "width", "height", "hfov_deg", "fps", "height_m"}
+             "max_speed_mps", "wobble_tau_s", "width", "height", "hfov_deg", "fps", "height_m"}
 
 
 class _Lines:

@@ -56,16 +56,16 @@ def bark(seed: int, tone: str = "") -> np.ndarray:
     rng = np.random.default_rng(seed)
     h, w = 512, 256
     ridges = fractal((h, w), (3, 24), 4, rng)  # stretched: long vertical furrows
-    detail = fractal((h, w), (32, 32), 3, rng)
-    furrow = np.clip(0.5 + 0.28 * ridges + 0.12 * detail, 0, 1)
+    detail = fractal((h, w), (48, 32), 3, rng)
+    furrow = np.clip(0.5 + 0.3 * ridges + 0.2 * detail, 0, 1)
     furrow = np.where(ridges < -0.7, furrow * 0.45, furrow)  # deep dark cracks
     ramps = {"": ((22, 34, 52), (120, 150, 175)), "light": ((60, 80, 100), (175, 195, 210)),
              "dark": ((12, 18, 28), (80, 100, 120))}
     img = _colour(furrow, *ramps.get(tone, ramps[""]))
-    for _ in range(int(rng.integers(3, 7))):  # knots and moss patches
+    for _ in range(int(rng.integers(8, 14))):  # knots, lichen and moss patches
         cx, cy = int(rng.integers(0, w)), int(rng.integers(0, h))
-        rx, ry = int(rng.integers(6, 16)), int(rng.integers(10, 26))
-        col = (20, 30, 40) if rng.random() < 0.6 else (40, 110, 70)
+        rx, ry = int(rng.integers(5, 14)), int(rng.integers(8, 22))
+        col = ((20, 30, 40), (40, 110, 70), (150, 175, 170))[int(rng.integers(0, 3))]
         cv2.ellipse(img, (cx, cy), (rx, ry), 0, 0, 360, col, -1, cv2.LINE_AA)
     return img
 
@@ -79,8 +79,8 @@ def canopy(seed: int) -> np.ndarray:
 def grass(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     big = fractal((512, 512), (4, 4), 2, rng)
-    fine = fractal((512, 512), (64, 64), 2, rng)
-    img = _colour(0.5 + 0.16 * big + 0.18 * fine, (25, 80, 45), (70, 165, 120))
+    fine = fractal((512, 512), (96, 96), 2, rng)
+    img = _colour(0.5 + 0.16 * big + 0.22 * fine, (25, 80, 45), (70, 165, 120))
     return img
 
 
