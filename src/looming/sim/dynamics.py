@@ -8,9 +8,9 @@ rate is separate from the camera and control rates; :func:`check_rates` makes su
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from dataclasses import dataclass
 
 from looming.errors import LoomingError
 from looming.sim.scenario import DroneSpec

@@ -175,12 +175,13 @@ def run(scenario: Scenario | str | Path = "single-tree", runs: int = 1, seed: in
     return out
 
 
-def summary(results: list[RunResult]) -> dict[str, Any]:
+def summary_of(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Totals over runs given as :meth:`RunResult.to_json` dictionaries."""
     return {
         "runs": len(results),
-        "successes": sum(r.success for r in results),
-        "obstacles_avoided": sum(r.obstacles_avoided for r in results),
-        "obstacles_total": sum(r.obstacles_total for r in results),
-        "collisions": sum(r.end == "collision" for r in results),
-        "timeouts": sum(r.end == "timeout" for r in results),
+        "successes": sum(r["success"] for r in results),
+        "obstacles_avoided": sum(r["obstacles_avoided"] for r in results),
+        "obstacles_total": sum(r["obstacles_total"] for r in results),
+        "collisions": sum(r["end"] == "collision" for r in results),
+        "timeouts": sum(r["end"] == "timeout" for r in results),
     }
