@@ -222,6 +222,12 @@ class DecisionConfig:
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
     hold_s: float = param(0.8, "keep avoiding at least this long after the threat goes",
                           unit="s", lo=0.0, hi=30.0)
+    ground_row: float = param(
+        0.6, "obstacles whose top edge lies below this fraction of the frame height are no "
+        "threat: with a level forward camera the flight altitude projects onto the middle row, "
+        "so what stays in the lower part is ground passing below (thesis 5.3: ground features "
+        "made jagged paths); 1 = off", unit="fraction", lo=0.0, hi=1.0,
+    )
     stop_threshold: float = param(0.9, "stop when every sector is at least this threatening",
                                   lo=0.0, hi=1.0)
     cruise_mps: float = param(1.0, "forward speed when the way is clear (thesis 5.3: ~1 m/s)",

@@ -256,6 +256,8 @@ class Pipeline:
                 ttc = float("inf")
             threat = obstacle_threat(n_near, near_fraction, is_near, approaching, ttc, d,
                                      use_flow=cfg.depth.enabled, use_expansion=pc.enabled)
+            if box[1] > d.ground_row * shape[0]:  # entirely below the flight altitude: ground
+                threat = 0.0
             c = p.mean(axis=0)
             out.append(Obstacle(
                 bbox_px=box, centre_px=(float(c[0]), float(c[1])), n_points=len(idx),
