@@ -47,7 +47,7 @@ class DroneSpec:
     max_time_s: float = 30.0
     physics_hz: float = 60.0
     tau_s: float = 0.25
-    max_accel_mps2: float = 3.0
+    max_accel_mps2: float = 2.0
     max_speed_mps: float = 2.0
     max_yaw_rate_radps: float = 1.5
     wobble_deg: float = 1.0
@@ -91,7 +91,7 @@ class SceneSpec:
     ground: str = "grass"
     backdrop_trees: int = 24
     backdrop_radius_m: tuple[float, float] = (18.0, 40.0)
-    light_azimuth_deg: float = 35.0
+    light_azimuth_deg: float = 150.0
     light_elevation_deg: float = 50.0
     light: float = 0.85
     ambient: float = 0.45

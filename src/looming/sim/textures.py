@@ -99,40 +99,50 @@ PAINTS = {"red": (40, 40, 170), "blue": (150, 70, 30), "white": (215, 215, 215),
 
 
 def paint(seed: int, colour: str) -> np.ndarray:
-    """Car body side: paint with a soft sheen, door seams, handles and dirt near the sill."""
+    """Car body side: paint with a sheen, door seams and handles, a chrome strip, dark wheel
+    arches, a dirty sill and lights at the ends (the details a camera picks corners on)."""
     rng = np.random.default_rng(seed)
     h, w = 128, 512
     base = np.asarray(PAINTS.get(colour, PAINTS["red"]), np.float32)
-    sheen = 0.85 + 0.25 * np.linspace(1, 0, h, dtype=np.float32)[:, None]
-    n = 0.04 * fractal((h, w), (4, 16), 2, rng)
+    sheen = 0.8 + 0.4 * np.linspace(1, 0, h, dtype=np.float32)[:, None] ** 2
+    n = 0.06 * fractal((h, w), (4, 16), 2, rng)
     img = np.clip(base[None, None, :] * (sheen + n)[..., None], 0, 255).astype(np.uint8)
-    dark = tuple(int(v * 0.35) for v in base)
+    dark = tuple(int(v * 0.3) for v in base)
+    light = tuple(int(min(255, v * 1.6 + 60)) for v in base)
+    cv2.rectangle(img, (0, 50), (w, 56), (205, 205, 210), -1)  # chrome strip
     for fx in (0.30, 0.52, 0.74):  # door seams
         x = int(fx * w + rng.integers(-6, 7))
-        cv2.line(img, (x, 8), (x, h - 18), dark, 2, cv2.LINE_AA)
+        cv2.line(img, (x, 4), (x, h - 22), dark, 3, cv2.LINE_AA)
+        cv2.line(img, (x + 3, 4), (x + 3, h - 22), light, 1, cv2.LINE_AA)
     for fx in (0.40, 0.63):  # handles
         x = int(fx * w)
-        cv2.rectangle(img, (x, 34), (x + 22, 42), dark, -1)
-    cv2.line(img, (0, 60), (w, 60), dark, 1, cv2.LINE_AA)  # crease
+        cv2.rectangle(img, (x, 30), (x + 26, 40), (40, 40, 40), -1)
+        cv2.rectangle(img, (x + 2, 31), (x + 24, 34), (210, 210, 210), -1)
+    for fx in (0.17, 0.83):  # wheel arches
+        cv2.ellipse(img, (int(fx * w), h + 8), (52, 62), 0, 180, 360, (18, 18, 18), -1,
+                    cv2.LINE_AA)
     dirt = np.clip(fractal((h, w), (2, 32), 2, rng), 0, None)[..., None]
     ramp = np.linspace(0, 1, h, dtype=np.float32)[:, None, None] ** 4
     img = np.clip(img * (1 - 0.5 * ramp * (0.5 + 0.5 * dirt)), 0, 255).astype(np.uint8)
-    for fx in (0.0, 1.0):  # lights at the ends
-        x = int(fx * (w - 30))
-        cv2.rectangle(img, (x, 20), (x + 30, 44), (60, 200, 230) if fx else (40, 40, 200), -1)
+    cv2.rectangle(img, (0, 16), (26, 44), (60, 200, 235), -1)  # indicator and lights
+    cv2.rectangle(img, (w - 26, 16), (w, 44), (40, 40, 210), -1)
     return img
 
 
 def glass(seed: int) -> np.ndarray:
-    """Cabin: dark windows with reflections between body-coloured pillars."""
+    """Cabin: windows reflecting sky and trees, between dark pillars."""
     rng = np.random.default_rng(seed)
     h, w = 128, 512
-    refl = fractal((h, w), (2, 8), 3, rng)
-    img = _colour(0.35 + 0.18 * refl, (25, 22, 20), (120, 110, 100))
-    for fx in (0.0, 0.33, 0.62, 0.97):  # pillars
+    t = np.linspace(0, 1, h, dtype=np.float32)[:, None]
+    sky_refl = 0.75 - 0.45 * t + 0.12 * fractal((h, w), (2, 8), 3, rng)
+    trees = fractal((h, w), (4, 24), 3, rng) > 0.5  # dark reflected crowns
+    g = np.where(trees & (t > 0.35), 0.2, sky_refl)
+    img = _colour(g, (40, 35, 30), (235, 215, 195))
+    for fx in (0.02, 0.34, 0.64, 0.97):  # pillars
         x = int(fx * w)
-        cv2.rectangle(img, (x - 10, 0), (x + 10, h), (30, 30, 30), -1)
-    cv2.rectangle(img, (0, 0), (w, 10), (30, 30, 30), -1)
+        cv2.rectangle(img, (x - 9, 0), (x + 9, h), (28, 28, 28), -1)
+    cv2.rectangle(img, (0, 0), (w, 12), (28, 28, 28), -1)
+    cv2.rectangle(img, (0, h - 8), (w, h), (28, 28, 28), -1)
     return img
 
 
