@@ -59,6 +59,7 @@ class Dynamics:
         self.command = Velocity()
         self.rng = rng or np.random.default_rng(0)
         self._wobble = [0.0, 0.0]  # pitch, roll, rad (Ornstein-Uhlenbeck)
+        self._tilt = [0.0, 0.0]  # pitch, roll from the acceleration, rad
 
     def set_command(self, velocity: Velocity) -> None:
         s = self.spec
@@ -98,6 +99,10 @@ class Dynamics:
             sigma = math.radians(s.wobble_deg) * math.sqrt(2 * theta)
             self._wobble = [w * (1 - theta) + sigma * float(self.rng.standard_normal())
                             for w in self._wobble]
-        st.pitch = -math.atan2(a_fwd, self.GRAVITY_MPS2) + self._wobble[0]
-        st.roll = -math.atan2(a_left, self.GRAVITY_MPS2) + self._wobble[1]
+        # the attitude loop follows the tilt the acceleration needs with its own lag
+        ka = 1.0 - math.exp(-dt / s.attitude_tau_s)
+        self._tilt[0] += (-math.atan2(a_fwd, self.GRAVITY_MPS2) - self._tilt[0]) * ka
+        self._tilt[1] += (-math.atan2(a_left, self.GRAVITY_MPS2) - self._tilt[1]) * ka
+        st.pitch = self._tilt[0] + self._wobble[0]
+        st.roll = self._tilt[1] + self._wobble[1]
         return st

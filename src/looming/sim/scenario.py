@@ -52,6 +52,7 @@ class DroneSpec:
     max_yaw_rate_radps: float = 1.5
     wobble_deg: float = 1.0
     wobble_tau_s: float = 0.4
+    attitude_tau_s: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -169,7 +170,7 @@ _REQUIRED = {
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
 }
 _POSITIVE = {"speed_mps", "radius_m", "max_time_s", "physics_hz", "tau_s", "max_accel_mps2",
-             "max_speed_mps", "wobble_tau_s", "width", "height", "hfov_deg", "fps", "height_m"}
+             "max_speed_mps", "wobble_tau_s", "attitude_tau_s", "width", "height", "hfov_deg", "fps", "height_m"}
 
 
 class _Lines:

@@ -124,6 +124,15 @@ def paint(seed: int, colour: str) -> np.ndarray:
     dirt = np.clip(fractal((h, w), (2, 32), 2, rng), 0, None)[..., None]
     ramp = np.linspace(0, 1, h, dtype=np.float32)[:, None, None] ** 4
     img = np.clip(img * (1 - 0.5 * ramp * (0.5 + 0.5 * dirt)), 0, 255).astype(np.uint8)
+    # glossy paint mirrors the surroundings: a sharp-edged tree line and bright sky patches
+    line = 0.45 + 0.25 * noise((1, w), (1, 40), rng)[0] + 0.12 * noise((1, w), (1, 160), rng)[0]
+    rows = np.linspace(0, 1, h, dtype=np.float32)[:, None]
+    sky_part = (rows < line[None, :] * 0.6) & (rows > 0.03)
+    img = np.where(sky_part[..., None], np.clip(img.astype(np.float32) * 1.0 + 70, 0, 255),
+                   img).astype(np.uint8)
+    for _ in range(40):  # specks of reflected light and small stone chips
+        x, y = int(rng.integers(0, w)), int(rng.integers(0, h - 30))
+        cv2.circle(img, (x, y), int(rng.integers(1, 3)), light, -1)
     cv2.rectangle(img, (0, 16), (26, 44), (60, 200, 235), -1)  # indicator and lights
     cv2.rectangle(img, (w - 26, 16), (w, 44), (40, 40, 210), -1)
     return img
@@ -135,9 +144,14 @@ def glass(seed: int) -> np.ndarray:
     h, w = 128, 512
     t = np.linspace(0, 1, h, dtype=np.float32)[:, None]
     sky_refl = 0.75 - 0.45 * t + 0.12 * fractal((h, w), (2, 8), 3, rng)
-    trees = fractal((h, w), (4, 24), 3, rng) > 0.5  # dark reflected crowns
-    g = np.where(trees & (t > 0.35), 0.2, sky_refl)
+    trees = fractal((h, w), (6, 48), 4, rng, gain=0.75) > 0.3  # dark reflected crowns
+    g = np.where(trees & (t > 0.3), 0.15, sky_refl)
     img = _colour(g, (40, 35, 30), (235, 215, 195))
+    for _ in range(14):  # reflected trunks and branches
+        x = int(rng.integers(0, w))
+        y0 = int(rng.integers(30, 80))
+        cv2.line(img, (x, y0), (x + int(rng.integers(-6, 7)), h), (35, 35, 35), int(rng.integers(2, 5)))
+        cv2.line(img, (x, y0 + 10), (x + int(rng.integers(-30, 31)), y0 - 10), (35, 35, 35), 2)
     for fx in (0.02, 0.34, 0.64, 0.97):  # pillars
         x = int(fx * w)
         cv2.rectangle(img, (x - 9, 0), (x + 9, h), (28, 28, 28), -1)
