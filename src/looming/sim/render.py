@@ -32,6 +32,7 @@ texture-minfilter linear-mipmap-linear
 """
 
 _loaded = False
+_warm = False
 
 
 def _core():  # type: ignore[no-untyped-def]
@@ -159,6 +160,13 @@ class Renderer:
 
     def __init__(self, camera: CameraSpec, scene: SceneSpec, obstacles: tuple[ObstacleSpec, ...],
                  texture_seed: int = 0, light_azimuth_deg: float | None = None) -> None:
+        global _warm
+        if not _warm:
+            # The first offscreen buffer of a process renders a few pixels differently from the
+            # later ones; a throwaway buffer first makes every run's frames identical (same seed,
+            # same run), whatever ran before it in the process.
+            _warm = True
+            Renderer(camera, SceneSpec(backdrop_trees=0), ()).close()
         core = _core()
         self.core = core
         self.camera_spec = camera
