@@ -143,6 +143,10 @@ class DepthConfig:
         2.0, "near bin: flow at least this many times the frame's median flow",
         lo=1.0, hi=100.0,
     )
+    reference_percentile: float = param(
+        50.0, "the frame's reference (far) flow is this percentile of the tracked points' flow "
+        "(50 = the median)", unit="%", lo=0.0, hi=100.0,
+    )
     min_flow_px_s: float = param(
         20.0, "near bin: flow of at least this many px per second (ignores jitter)",
         unit="px/s", lo=0.0, hi=100000.0,
@@ -222,6 +226,11 @@ class DecisionConfig:
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
     hold_s: float = param(0.8, "keep avoiding at least this long after the threat goes",
                           unit="s", lo=0.0, hi=30.0)
+    side_memory_s: float = param(
+        4.0, "after an avoidance ends, new avoidances keep its side for this long: the obstacle "
+        "just passed is beside the drone, out of the camera's view (0 = off)",
+        unit="s", lo=0.0, hi=60.0,
+    )
     ground_row: float = param(
         0.6, "obstacles whose top edge lies below this fraction of the frame height are no "
         "threat: with a level forward camera the flight altitude projects onto the middle row, "

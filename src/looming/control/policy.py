@@ -62,6 +62,8 @@ class Controller:
     def reset(self) -> None:
         self.state = Command.FORWARD
         self._clear_since: float | None = None
+        self._side: Command | None = None  # the side of the last avoidance
+        self._side_until = -math.inf  # ... remembered until this time, s
 
     def _velocity(self, command: Command) -> Velocity:
         c = self.cfg
@@ -85,6 +87,14 @@ class Controller:
             return Command.RIGHT if x_mean < width_px / 2.0 else Command.LEFT
         return Command.LEFT if threat.left <= threat.right else Command.RIGHT
 
+    def _remembered(self, side: Command, t_s: float) -> Command:
+        """``side``, unless an avoidance to the other side ended less than ``side_memory_s``
+        ago: the obstacle it passed is now beside the drone, outside the camera's view, so
+        stepping back toward it would be blind (the thesis's sideways collisions, 5.3.2-5.3.3)."""
+        if self._side is not None and t_s < self._side_until and side is not self._side:
+            return self._side
+        return side
+
     def decide(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int,
                t_s: float) -> ControlOutput:
         c = self.cfg
@@ -93,20 +103,24 @@ class Controller:
             self.state, self._clear_since = Command.STOP, None
         elif self.state is Command.FORWARD:
             if threat.centre >= c.on_threshold:
-                self.state, self._clear_since = self._direction(threat, obstacles, width_px), None
+                self.state = self._remembered(self._direction(threat, obstacles, width_px), t_s)
+                self._clear_since = None
         elif self.state is Command.STOP:
             if threat.centre < c.on_threshold:
-                self.state = self._direction(threat, obstacles, width_px)
+                self.state = self._remembered(self._direction(threat, obstacles, width_px), t_s)
         else:  # avoiding LEFT or RIGHT
             target = threat.left if self.state is Command.LEFT else threat.right
             other = threat.right if self.state is Command.LEFT else threat.left
-            if target >= c.on_threshold and other < c.off_threshold:
+            if (target >= c.on_threshold and other < c.off_threshold
+                    and self._remembered(Command.RIGHT if self.state is Command.LEFT
+                                         else Command.LEFT, t_s) is not self.state):
                 self.state = Command.RIGHT if self.state is Command.LEFT else Command.LEFT
                 self._clear_since = None
             elif threat.centre < c.off_threshold:
                 if self._clear_since is None:
                     self._clear_since = t_s
                 if t_s - self._clear_since >= c.hold_s:
+                    self._side, self._side_until = self.state, t_s + c.side_memory_s
                     self.state, self._clear_since = Command.FORWARD, None
             else:
                 self._clear_since = None

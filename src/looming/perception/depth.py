@@ -2,7 +2,7 @@
 
 The thesis splits the motion vectors into bins by length. Lengths in pixels depend on the frame
 rate and the drone's speed, so the bins here are relative: a point is near when its flow is at
-least ``near_ratio`` times the frame's median flow and at least ``min_flow_px_s`` px per second.
+least ``near_ratio`` times the frame's reference flow (a percentile, the median by default) and at least ``min_flow_px_s`` px per second.
 """
 
 from __future__ import annotations
@@ -26,5 +26,6 @@ class Depth(Stage):
         if points.shape[0] == 0:
             return np.zeros(0, bool), np.zeros(0, np.float32)
         speed = (np.hypot(*(points - prev_points).T) / max(dt_s, 1e-6)).astype(np.float32)
-        threshold = max(self.cfg.near_ratio * float(np.median(speed)), self.cfg.min_flow_px_s)
+        reference = float(np.percentile(speed, self.cfg.reference_percentile))
+        threshold = max(self.cfg.near_ratio * reference, self.cfg.min_flow_px_s)
         return speed >= threshold, speed
