@@ -241,8 +241,11 @@ class DecisionConfig:
                                   lo=0.0, hi=1.0)
     cruise_mps: float = param(1.0, "forward speed when the way is clear (thesis 5.3: ~1 m/s)",
                               unit="m/s", lo=0.0, hi=20.0)
-    avoid_forward_mps: float = param(0.2, "forward speed while avoiding", unit="m/s",
-                                     lo=0.0, hi=20.0)
+    avoid_forward_mps: float = param(
+        0.0, "forward speed while avoiding: 0, the thesis's left/right commands move sideways "
+        "only (5.3); creeping forward runs into a wide obstacle before its end is cleared",
+        unit="m/s", lo=0.0, hi=20.0,
+    )
     avoid_lateral_mps: float = param(1.0, "sideways speed while avoiding", unit="m/s",
                                      lo=0.0, hi=20.0)
     max_speed_mps: float = param(2.0, "limit on the horizontal speed sent", unit="m/s",
