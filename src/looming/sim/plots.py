@@ -21,6 +21,7 @@ def _draw_obstacle(ax: Any, ob: dict[str, Any], alpha: float) -> None:
                         yaw_deg=ob["yaw_deg"], name=ob["name"])
     body = Body.of(spec)
     # plotted with y to the left: horizontal axis -y, vertical axis x (the flight goes up)
+    patch: Circle | Polygon
     if body.kind == "tree":
         patch = Circle((-body.centre[1], body.centre[0]), body.radius_m, color="saddlebrown",
                        alpha=alpha)

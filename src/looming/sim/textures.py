@@ -11,7 +11,8 @@ Names: ``bark``, ``bark-light``, ``bark-dark``, ``canopy``, ``grass``, ``asphalt
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Callable
+from functools import lru_cache, partial
 
 import cv2
 import numpy as np
@@ -87,8 +88,7 @@ def grass(seed: int) -> np.ndarray:
 def asphalt(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     big = fractal((512, 512), (4, 4), 2, rng)
-    fine = rng.standard_normal((512, 512)).astype(np.float32)
-    fine = cv2.GaussianBlur(fine, (0, 0), 0.8)
+    fine = cv2.GaussianBlur(rng.standard_normal((512, 512)).astype(np.float32), (0, 0), 0.8)
     g = np.clip(0.45 + 0.08 * big + 0.10 * fine / (fine.std() + 1e-6), 0, 1)
     return _colour(g, (60, 60, 62), (150, 150, 155))
 
@@ -218,12 +218,13 @@ def backdrop(seed: int) -> np.ndarray:
     return img
 
 
-_BUILDERS = {
+_BUILDERS: dict[str, Callable[[int], np.ndarray]] = {
     "bark": lambda s: bark(s), "bark-light": lambda s: bark(s, "light"),
     "bark-dark": lambda s: bark(s, "dark"), "canopy": canopy, "grass": grass, "asphalt": asphalt,
     "glass": glass, "tyre": tyre, "crate": crate, "brick": brick, "sky": sky, "backdrop": backdrop,
-    **{f"paint-{c}": (lambda s, c=c: paint(s, c)) for c in PAINTS},
 }
+for _c in PAINTS:
+    _BUILDERS[f"paint-{_c}"] = partial(lambda s, colour: paint(s, colour), colour=_c)
 
 NAMES = tuple(_BUILDERS)
 

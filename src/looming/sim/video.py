@@ -66,7 +66,7 @@ class VideoWriter:
         img = self._draw(frame_bgr, result) if result is not None else frame_bgr
         if self._writer is None:
             h, w = img.shape[:2]
-            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"),
+            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter.fourcc(*"mp4v"),
                                            self.fps, (w, h))
             if not self._writer.isOpened():
                 raise LoomingError(f"cannot write the video {self.path}")
