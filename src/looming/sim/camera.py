@@ -34,6 +34,21 @@ class CameraModel:
         self._queue: deque[tuple[np.ndarray, float]] = deque()
         self._delay = latency_frames(spec)
         self._log_gain = 0.0
+        self._noise: np.ndarray | None = None  # (K, H + M, W, 3) int16 bank, drawn from rng
+
+    NOISE_BANK = 6  # noise fields drawn per run; each frame takes one at a random row offset
+    NOISE_MARGIN = 64  # rows
+
+    def _noise_for(self, shape: tuple[int, ...]) -> np.ndarray:
+        h = shape[0]
+        if self._noise is None or self._noise.shape[2:] != tuple(shape[1:]) or \
+                self._noise.shape[1] < h + self.NOISE_MARGIN:
+            bank = self.rng.standard_normal(
+                (self.NOISE_BANK, h + self.NOISE_MARGIN, *shape[1:]), dtype=np.float32)
+            self._noise = np.round(bank * self.spec.noise_std).astype(np.int16)
+        k = int(self.rng.integers(0, self.NOISE_BANK))
+        off = int(self.rng.integers(0, self.NOISE_MARGIN))
+        return self._noise[k, off : off + h]
 
     @property
     def blur_samples(self) -> int:
@@ -50,14 +65,19 @@ class CameraModel:
 
     def capture(self, images: list[np.ndarray], t_s: float) -> tuple[np.ndarray, float] | None:
         s = self.spec
-        img = images[0].astype(np.float32) if len(images) == 1 else np.mean(
-            np.stack(images).astype(np.float32), axis=0)
-        if s.exposure_std > 0:  # mean-reverting random walk of the log gain
-            self._log_gain = 0.9 * self._log_gain + s.exposure_std * float(self.rng.standard_normal())
-            img *= math.exp(self._log_gain)
+        if len(images) == 1 and s.exposure_std <= 0:
+            img16 = images[0].astype(np.int16)
+        else:
+            img = images[0].astype(np.float32) if len(images) == 1 else np.mean(
+                np.stack(images).astype(np.float32), axis=0)
+            if s.exposure_std > 0:  # mean-reverting random walk of the log gain
+                self._log_gain = (0.9 * self._log_gain
+                                  + s.exposure_std * float(self.rng.standard_normal()))
+                img *= math.exp(self._log_gain)
+            img16 = np.clip(img + 0.5, 0, 255).astype(np.int16)
         if s.noise_std > 0:
-            img += s.noise_std * self.rng.standard_normal(img.shape, dtype=np.float32)
-        out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+            img16 += self._noise_for(img16.shape)
+        out = np.clip(img16, 0, 255).astype(np.uint8)
         self._queue.append((out, t_s))
         if len(self._queue) <= self._delay:
             return None

@@ -29,6 +29,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 OBSTACLE_KINDS = ("tree", "car", "box", "wall")
+TEXTURE_VARIANTS = 8
 
 
 class ScenarioError(LoomingError, ValueError):
@@ -154,7 +155,8 @@ def randomize(scenario: Scenario, run: int, seed: int | None = None) -> RunSetup
         dx, dy = (rng.uniform(-r.jitter_m, r.jitter_m, 2) if r.jitter_m > 0 else (0.0, 0.0))
         obs.append(dataclasses.replace(
             ob, position=(ob.position[0] + float(dx), ob.position[1] + float(dy))))
-    tex_seed = int(rng.integers(0, 2**31 - 1)) if r.textures else 0
+    # one of TEXTURE_VARIANTS pattern sets (cached across runs in a process)
+    tex_seed = int(rng.integers(1, TEXTURE_VARIANTS + 1)) if r.textures else 0
     light = scenario.scene.light_azimuth_deg + float(rng.uniform(-r.light_deg, r.light_deg))
     return RunSetup((x0, y0, z0), tuple(obs), tex_seed, light, (s, run))
 

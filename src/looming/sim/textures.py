@@ -229,7 +229,7 @@ for _c in PAINTS:
 NAMES = tuple(_BUILDERS)
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=256)
 def get(name: str, seed: int = 0) -> np.ndarray:
     """The texture ``name`` (``(H, W, 3) uint8`` BGR), varied by ``seed``; cached."""
     if name.lower().endswith((".png", ".jpg", ".jpeg")):
