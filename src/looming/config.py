@@ -224,8 +224,11 @@ class DecisionConfig:
     on_threshold: float = param(0.5, "start avoiding when the centre threat reaches this",
                                 lo=0.0, hi=1.0)
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
-    hold_s: float = param(0.8, "keep avoiding at least this long after the threat goes",
-                          unit="s", lo=0.0, hi=30.0)
+    hold_s: float = param(
+        1.5, "keep avoiding at least this long after the threat goes: the cue fades before the "
+        "obstacle's edge has cleared the drone's width (at 1 m/s sideways, 1.5 m)",
+        unit="s", lo=0.0, hi=30.0,
+    )
     side_memory_s: float = param(
         4.0, "after an avoidance ends, new avoidances keep its side for this long: the obstacle "
         "just passed is beside the drone, out of the camera's view (0 = off)",
