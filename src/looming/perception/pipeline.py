@@ -26,6 +26,7 @@ from looming.perception.foreground import Foreground, roi_rect
 from looming.perception.grouping import bbox_of, group_points
 from looming.perception.proximity import Proximity, TrackHistory, constellation_scale
 from looming.perception.tracking import Tracking
+from looming.raster import paint_circles
 from looming.types import Cluster, FrameResult, Obstacle, Threat
 
 log = logging.getLogger(__name__)
@@ -44,6 +45,17 @@ def to_grey(image: np.ndarray) -> np.ndarray:
     if image.ndim == 3 and image.shape[2] == 3:
         return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     raise ValueError(f"unsupported image shape {image.shape}")
+
+
+def clear_discs(image: np.ndarray, points: np.ndarray, radius_px: int) -> None:
+    """Set to 0 the filled circle of ``radius_px`` around each point, in place: the pixels
+    ``cv2.circle(image, p, radius_px, 0, -1)`` would clear, for all points at once.
+
+    Args:
+        image: ``(H, W) uint8``, C-contiguous, changed in place.
+        points: ``(N, 2) float32`` positions, px.
+    """
+    paint_circles(image, points, radius_px, 0)
 
 
 class Pipeline:
@@ -208,8 +220,7 @@ class Pipeline:
             return pts[: self.config.features.max_corners]
         free = (np.full(grey.shape[:2], 255, np.uint8) if mask is None else mask.copy())
         r = max(1, int(round(self.config.features.min_distance_px)))
-        for x, y in pts.astype(np.int32):
-            cv2.circle(free, (int(x), int(y)), r, 0, -1)
+        clear_discs(free, pts, r)
         new = self.features.process(grey, free, max_corners=budget)
         return np.concatenate([pts, new]) if new.shape[0] else pts
 
