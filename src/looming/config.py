@@ -160,6 +160,10 @@ class DepthConfig:
         2.0, "near bin: flow at least this many times the frame's median flow",
         lo=1.0, hi=100.0,
     )
+    reference_percentile: float = param(
+        50.0, "the frame's reference (far) flow is this percentile of the tracked points' flow "
+        "(50 = the median)", unit="%", lo=0.0, hi=100.0,
+    )
     min_flow_px_s: float = param(
         20.0, "near bin: flow of at least this many px per second (ignores jitter)",
         unit="px/s", lo=0.0, hi=100000.0,
@@ -256,14 +260,31 @@ class DecisionConfig:
     on_threshold: float = param(0.5, "start avoiding when the centre threat reaches this",
                                 lo=0.0, hi=1.0)
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
-    hold_s: float = param(0.8, "keep avoiding at least this long after the threat goes",
-                          unit="s", lo=0.0, hi=30.0)
+    hold_s: float = param(
+        1.5, "keep avoiding at least this long after the threat goes: the cue fades before the "
+        "obstacle's edge has cleared the drone's width (at 1 m/s sideways, 1.5 m)",
+        unit="s", lo=0.0, hi=30.0,
+    )
+    side_memory_s: float = param(
+        4.0, "after an avoidance ends, new avoidances keep its side for this long: the obstacle "
+        "just passed is beside the drone, out of the camera's view (0 = off)",
+        unit="s", lo=0.0, hi=60.0,
+    )
+    ground_row: float = param(
+        0.6, "obstacles whose top edge lies below this fraction of the frame height are no "
+        "threat: with a level forward camera the flight altitude projects onto the middle row, "
+        "so what stays in the lower part is ground passing below (thesis 5.3: ground features "
+        "made jagged paths); 1 = off", unit="fraction", lo=0.0, hi=1.0,
+    )
     stop_threshold: float = param(0.9, "stop when every sector is at least this threatening",
                                   lo=0.0, hi=1.0)
     cruise_mps: float = param(1.0, "forward speed when the way is clear (thesis 5.3: ~1 m/s)",
                               unit="m/s", lo=0.0, hi=20.0)
-    avoid_forward_mps: float = param(0.2, "forward speed while avoiding", unit="m/s",
-                                     lo=0.0, hi=20.0)
+    avoid_forward_mps: float = param(
+        0.0, "forward speed while avoiding: 0, the thesis's left/right commands move sideways "
+        "only (5.3); creeping forward runs into a wide obstacle before its end is cleared",
+        unit="m/s", lo=0.0, hi=20.0,
+    )
     avoid_lateral_mps: float = param(1.0, "sideways speed while avoiding", unit="m/s",
                                      lo=0.0, hi=20.0)
     max_speed_mps: float = param(2.0, "limit on the horizontal speed sent", unit="m/s",

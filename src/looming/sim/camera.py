@@ -1,0 +1,84 @@
+"""The camera model between the renderer and the pipeline: latency (frames delivered late),
+sensor noise, exposure changes and motion blur.
+
+Defaults (``[camera]``) are like the AR.Drone 2.0 front camera as streamed to the thesis's laptop:
+640x360, about 15 fps, about 90 degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from looming.sim.scenario import CameraSpec
+
+
+def latency_frames(spec: CameraSpec) -> int:
+    """Frames by which delivery lags the capture: ``round(latency_s * fps)``."""
+    return int(round(spec.latency_s * spec.fps))
+
+
+class CameraModel:
+    """Turns clean renders into the frames the pipeline receives.
+
+    ``capture(images, t_s)`` takes one render (or several across the exposure, averaged: motion
+    blur) and returns the frame delivered now, ``(image, t_capture_s)``, or ``None`` while the
+    latency queue fills. Noise and exposure draw from ``rng`` (deterministic per run).
+    """
+
+    def __init__(self, spec: CameraSpec, rng: np.random.Generator) -> None:
+        self.spec = spec
+        self.rng = rng
+        self._queue: deque[tuple[np.ndarray, float]] = deque()
+        self._delay = latency_frames(spec)
+        self._log_gain = 0.0
+        self._noise: np.ndarray | None = None  # (K, H + M, W, 3) int16 bank, drawn from rng
+
+    NOISE_BANK = 6  # noise fields drawn per run; each frame takes one at a random row offset
+    NOISE_MARGIN = 64  # rows
+
+    def _noise_for(self, shape: tuple[int, ...]) -> np.ndarray:
+        h = shape[0]
+        if self._noise is None or self._noise.shape[2:] != tuple(shape[1:]) or \
+                self._noise.shape[1] < h + self.NOISE_MARGIN:
+            bank = self.rng.standard_normal(
+                (self.NOISE_BANK, h + self.NOISE_MARGIN, *shape[1:]), dtype=np.float32)
+            self._noise = np.round(bank * self.spec.noise_std).astype(np.int16)
+        k = int(self.rng.integers(0, self.NOISE_BANK))
+        off = int(self.rng.integers(0, self.NOISE_MARGIN))
+        return self._noise[k, off : off + h]
+
+    @property
+    def blur_samples(self) -> int:
+        """Renders averaged per frame (1 = no motion blur)."""
+        return 1 if self.spec.motion_blur <= 0 else 3
+
+    def exposure_offsets_s(self) -> list[float]:
+        """Times before the frame time at which the blur renders are taken, s."""
+        n = self.blur_samples
+        if n == 1:
+            return [0.0]
+        span = self.spec.motion_blur / self.spec.fps
+        return [span * i / (n - 1) for i in range(n)]
+
+    def capture(self, images: list[np.ndarray], t_s: float) -> tuple[np.ndarray, float] | None:
+        s = self.spec
+        if len(images) == 1 and s.exposure_std <= 0:
+            img16 = images[0].astype(np.int16)
+        else:
+            img = images[0].astype(np.float32) if len(images) == 1 else np.mean(
+                np.stack(images).astype(np.float32), axis=0)
+            if s.exposure_std > 0:  # mean-reverting random walk of the log gain
+                self._log_gain = (0.9 * self._log_gain
+                                  + s.exposure_std * float(self.rng.standard_normal()))
+                img *= math.exp(self._log_gain)
+            img16 = np.clip(img + 0.5, 0, 255).astype(np.int16)
+        if s.noise_std > 0:
+            img16 += self._noise_for(img16.shape)
+        out = np.clip(img16, 0, 255).astype(np.uint8)
+        self._queue.append((out, t_s))
+        if len(self._queue) <= self._delay:
+            return None
+        return self._queue.popleft()
