@@ -246,12 +246,13 @@ class DecisionConfig:
         unit="points", lo=1, hi=10000,
     )
     lost_full: float = param(
-        1.0, "lost-track cue: a sector's threat is its fraction of the previous frame's points "
+        2.0, "lost-track cue: a sector's threat is its fraction of the previous frame's points "
         "that fail to track (LK status, forward-backward check) over this; a near obstacle moves "
-        "and deforms beyond what LK follows (0 = off). 1 (threat = lost fraction) raises the "
-        "collision F1 on PULP-Himax test_15 from 0.25 to 0.74 and test_2 from 0.35 to 0.58 "
-        "(looming eval collision, 10 fps; better on both at 3, 5 and 20 fps too)",
-        unit="fraction", lo=0.0, hi=1.0,
+        "and deforms beyond what LK follows (0 = off). Pooled PULP-Himax collision F1 (looming "
+        "eval collision, 10 fps): 0.394 off, 0.700 at 1, 0.687 at 2; simulator, proposed, 5 runs "
+        "each of the 3 experiments, default seed / seed 7: obstacles avoided 24/25 and 20/25 at "
+        "1, 25/25 and 21/25 at 2 (and off)",
+        unit="fraction", lo=0.0, hi=4.0,
     )
     lost_min_points: int = param(
         8, "lost-track cue: a sector needs at least this many points from the previous frame",

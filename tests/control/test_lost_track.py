@@ -58,7 +58,9 @@ def _run(cfg):
 def test_untrackable_centre_raises_the_centre_threat_and_the_pipeline_avoids():
     from looming.config import Config
 
-    res = _run(Config())
+    cfg = Config()
+    cfg.decision.lost_full = 1.0  # threat = lost fraction (the default, 2, halves it)
+    res = _run(cfg)
     late = res[7:]
     assert max(r.threat.centre for r in late) >= 0.5
     assert any(r.command.value != "forward" for r in late)
