@@ -43,8 +43,8 @@ def test_order_is_by_distance_to_top_left_origin_not_input_order():
 def test_points_at_same_radius_far_apart_do_not_chain():
     # (100, 0) and (0, 100) are both 100 px from the origin but 141 px apart.
     pts = _pts((100, 0), (0, 100), (70.7, 70.7))
-    assert neighbour_chains(pts, d_theta=20.0, n_theta=0) == [] or all(
-        len(c) == 1 for c in neighbour_chains(pts, d_theta=20.0, n_theta=0))
+    chains = neighbour_chains(pts, d_theta=20.0, n_theta=0)
+    assert sorted(len(c) for c in chains) == [1, 1, 1]  # three chains of one point each
 
 
 def test_stage_returns_cluster_means_and_handles_empty():
