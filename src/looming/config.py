@@ -260,6 +260,14 @@ class DecisionConfig:
     )
     on_threshold: float = param(0.5, "start avoiding when the centre threat reaches this",
                                 lo=0.0, hi=1.0)
+    confirm_frames: int = param(
+        1, "start avoiding only when the centre threat reached on_threshold on this many of "
+        "the last confirm_window frames, this one included (1 = at once)",
+        unit="frames", lo=1, hi=100,
+    )
+    confirm_window: int = param(
+        1, "frames over which confirm_frames are counted", unit="frames", lo=1, hi=100,
+    )
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
     hold_s: float = param(
         1.5, "keep avoiding at least this long after the threat goes: the cue fades before the "
@@ -293,6 +301,30 @@ class DecisionConfig:
     max_vz_mps: float = param(1.0, "limit on the vertical speed sent", unit="m/s", lo=0.0, hi=10.0)
     max_yaw_rate_radps: float = param(1.0, "limit on the yaw rate sent", unit="rad/s",
                                       lo=0.0, hi=10.0)
+
+
+@dataclass
+class RiskConfig:
+    """The contact clock: a per-frame collision risk for evaluation (control/clock.py)."""
+
+    window_s: float = param(
+        1.0, "the predicted contact time is the median of the predictions of this long",
+        unit="s", lo=0.0, hi=30.0,
+    )
+    memory_s: float = param(
+        2.0, "forget the prediction when no approach was measured ahead for this long and the "
+        "centre shows trackable texture (PULP-Himax, 3-20 fps: at 2 s the AUC is at least that "
+        "at 0.5 or 1 s in all 8 sequence x rate cells; see docs/eval.md)",
+        unit="s", lo=0.0, hi=60.0,
+    )
+    min_points: int = param(
+        8, "tracked points in the centre sector that count as trackable texture", unit="points",
+        lo=1, hi=10000,
+    )
+    centre_fraction: float = param(
+        0.5, "an obstacle predicts contact when at least this fraction of it lies in the "
+        "centre sector", unit="fraction", lo=0.0, hi=1.0,
+    )
 
 
 @dataclass
@@ -440,6 +472,7 @@ class Config:
     depth: DepthConfig = field(default_factory=DepthConfig)
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
+    risk: RiskConfig = field(default_factory=RiskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     tello: TelloConfig = field(default_factory=TelloConfig)
     mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)

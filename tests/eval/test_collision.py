@@ -74,3 +74,25 @@ def test_real_pulp_himax(shared_data):
     assert o["frames"] == 116 and o["positives"] == 56
     assert set(rep.data["sequences"]) == {"test_2", "test_15"}
     assert 0.0 <= o["auc"] <= 1.0 and 0.0 <= o["accuracy"] <= 1.0
+
+
+def test_the_always_alarm_baseline_is_reported_beside_the_decision():
+    labels = np.array([0] * 6 + [1] * 4, bool)
+    score = np.linspace(0, 1, 10)
+    d = scores_of(score, score, labels.copy(), labels, centre_threat=score[::-1])
+    # an alarm on every frame: precision 0.4, recall 1
+    assert d["f1_always_alarm"] == pytest.approx(2 * 0.4 / 1.4)
+    assert d["accuracy_always_alarm"] == pytest.approx(0.4)
+    assert d["f1"] == 1.0
+    assert d["auc"] == 1.0 and d["auc_centre_threat"] == 0.0  # each score ranked on its own
+
+
+def test_the_contact_clock_is_the_score_and_the_centre_threat_is_kept(tmp_path, write_sequence):
+    write_sequence(tmp_path / "s", list(range(1, 16)), [0] * 10 + [1] * 5)
+    rep = evaluate_collision(tmp_path / "s", fps=10.0)
+    o = rep.overall
+    assert o["f1_always_alarm"] == pytest.approx(2 * (5 / 15) / (1 + 5 / 15))
+    frames = rep.data["frames"]["s"]
+    assert len(frames["score"]) == len(frames["centre_threat"]) == 15
+    assert rep.data["score"] == "contact-clock risk"
+    assert "F1 always-alarm" in rep.text()

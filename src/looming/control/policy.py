@@ -95,6 +95,7 @@ class Controller:
         self._clear_since: float | None = None
         self._side: Command | None = None  # the side of the last avoidance
         self._side_until = -math.inf  # ... remembered until this time, s
+        self._above: list[bool] = []  # the last frames' centre threat >= on_threshold
 
     def _velocity(self, command: Command) -> Velocity:
         c = self.cfg
@@ -130,10 +131,11 @@ class Controller:
                t_s: float) -> ControlOutput:
         c = self.cfg
         blocked = min(threat.left, threat.centre, threat.right) >= c.stop_threshold
+        self._above = [*self._above[1 - c.confirm_window:], threat.centre >= c.on_threshold]
         if blocked:
             self.state, self._clear_since = Command.STOP, None
         elif self.state is Command.FORWARD:
-            if threat.centre >= c.on_threshold:
+            if threat.centre >= c.on_threshold and sum(self._above) >= c.confirm_frames:
                 self.state = self._remembered(self._direction(threat, obstacles, width_px), t_s)
                 self._clear_since = None
         elif self.state is Command.STOP:

@@ -7,13 +7,18 @@ in the frame numbers is a cut: the pipeline is reset there. Frame times are ``N 
 
 Per frame the evaluation takes:
 
-* the **score**: the centre-sector threat (:class:`~looming.types.Threat` ``.centre``), the value
-  the controller compares with ``decision.on_threshold``; a side threat alone does not block the
-  way ahead, and DroNet's label says whether the way ahead is blocked;
+* the **score**: the contact-clock risk (:class:`~looming.control.clock.ContactClock`): the
+  predicted contact time of the approaching obstacles ahead, remembered and running on through
+  frames without a measurement; DroNet's label says whether the way ahead is blocked *now*, a
+  distance, and the clock turns the pipeline's time-to-contact evidence into "how near is the
+  contact". The centre-sector threat (``Threat.centre``, the value the controller compares with
+  ``decision.on_threshold``) and the largest sector threat are scored too (``auc_centre_threat``,
+  ``auc_max_sector``);
 * the **decision**: an alarm when the command is not ``forward`` (avoid left/right or stop).
 
-Reported per sequence and pooled over all frames: ROC AUC of the score (ties count one half),
-precision, recall, F1 and accuracy of the decision, and the warning lead in frames: the first
+Reported per sequence and pooled over all frames: ROC AUC of the scores (ties count one half),
+precision, recall, F1 and accuracy of the decision, the F1 and accuracy an alarm on every frame
+would score (the baseline the decision must beat), and the warning lead in frames: the first
 label-1 frame minus the onset of the alarm that is on at that frame (or, if none is, minus the
 first onset after it, giving a negative lead); ``None`` when no alarm comes.
 """
@@ -29,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from looming.config import Config, Mode
+from looming.control.clock import ContactClock
 from looming.eval.common import (
     DatasetError,
     Report,
@@ -101,6 +107,7 @@ class SequenceRun:
 
     seq: Sequence
     score: np.ndarray
+    centre_threat: np.ndarray
     max_threat: np.ndarray
     alarm: np.ndarray
     commands: list[str]
@@ -111,8 +118,10 @@ def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
                  bar: Any = None) -> SequenceRun:
     """Run the pipeline through ``seq`` (reset at every gap in the frame numbers)."""
     pipe = Pipeline(config, mode)
+    clock = ContactClock(pipe.config)
     n = len(seq.paths)
     score = np.zeros(n)
+    centre = np.zeros(n)
     max_threat = np.zeros(n)
     alarm = np.zeros(n, bool)
     commands = []
@@ -122,16 +131,21 @@ def run_sequence(seq: Sequence, config: Config, mode: Mode | str, fps: float,
         if prev_num is not None and num != prev_num + 1:
             log.info("%s: gap from frame %d to %d, resetting the pipeline", seq.name, prev_num, num)
             pipe.reset()
+            clock.reset()
             resets.append(i)
         prev_num = num
-        res = pipe.process(read_grey(path), float(num) / fps, frame=int(num))
-        score[i] = res.threat.centre
+        grey = read_grey(path)
+        res = pipe.process(grey, float(num) / fps, frame=int(num))
+        if res.reset:
+            clock.reset()
+        score[i] = clock.update(res, grey.shape[1])
+        centre[i] = res.threat.centre
         max_threat[i] = res.threat.max
         alarm[i] = res.command is not Command.FORWARD
         commands.append(res.command.value)
         if bar is not None:
             bar.update(1)
-    return SequenceRun(seq, score, max_threat, alarm, commands, resets)
+    return SequenceRun(seq, score, centre, max_threat, alarm, commands, resets)
 
 
 def warning_lead(alarm: np.ndarray, labels: np.ndarray) -> int | None:
@@ -148,15 +162,20 @@ def warning_lead(alarm: np.ndarray, labels: np.ndarray) -> int | None:
 
 
 def scores_of(score: np.ndarray, max_threat: np.ndarray, alarm: np.ndarray,
-              labels: np.ndarray) -> dict[str, Any]:
-    """AUC of the score (and of the max sector threat) and the decision's metrics."""
+              labels: np.ndarray, centre_threat: np.ndarray | None = None) -> dict[str, Any]:
+    """AUC of the score (and of the max sector and centre threats), the decision's metrics and
+    those of an alarm on every frame (``f1_always_alarm``, ``accuracy_always_alarm``)."""
     s = binary_scores(confusion(alarm, labels))
+    always = binary_scores(confusion(np.ones(labels.size, bool), labels))
     return {
         "frames": int(labels.size), "positives": int(labels.sum()),
         "alarms": int(alarm.sum()),
-        "auc": roc_auc(score, labels), "auc_max_sector": roc_auc(max_threat, labels),
+        "auc": roc_auc(score, labels),
+        "auc_centre_threat": roc_auc(score if centre_threat is None else centre_threat, labels),
+        "auc_max_sector": roc_auc(max_threat, labels),
         "precision": s["precision"], "recall": s["recall"], "f1": s["f1"],
         "accuracy": s["accuracy"], "tp": s["tp"], "fp": s["fp"], "tn": s["tn"], "fn": s["fn"],
+        "f1_always_alarm": always["f1"], "accuracy_always_alarm": always["accuracy"],
     }
 
 
@@ -182,50 +201,61 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
     rep = Report("collision", f"Collision detection on {root.name} ({mode.value})")
     per_seq = {}
     for r in runs:
-        d = scores_of(r.score, r.max_threat, r.alarm, r.seq.labels)
+        d = scores_of(r.score, r.max_threat, r.alarm, r.seq.labels, r.centre_threat)
         d["warning_lead_frames"] = warning_lead(r.alarm, r.seq.labels)
         per_seq[r.seq.name] = d
     score = np.concatenate([r.score for r in runs])
+    centre = np.concatenate([r.centre_threat for r in runs])
     mx = np.concatenate([r.max_threat for r in runs])
     alarm = np.concatenate([r.alarm for r in runs])
     labels = np.concatenate([r.seq.labels for r in runs])
-    overall = scores_of(score, mx, alarm, labels)
+    overall = scores_of(score, mx, alarm, labels, centre)
     leads = [d["warning_lead_frames"] for d in per_seq.values() if d["warning_lead_frames"] is not None]
     overall["mean_warning_lead_frames"] = float(np.mean(leads)) if leads else None
     rep.overall.update(overall)
     rep.data.update({
         "dataset": str(root), "mode": mode.value, "fps": fps,
-        "score": "centre-sector threat", "decision": "command != forward",
+        "score": "contact-clock risk", "decision": "command != forward",
         "sequences": per_seq, "dronet": DRONET,
         "frames": {r.seq.name: {"frame": r.seq.numbers.tolist(), "label": r.seq.labels.astype(int).tolist(),
-                                "score": np.round(r.score, 4).tolist(), "alarm": r.alarm.astype(int).tolist(),
+                                "score": np.round(r.score, 4).tolist(),
+                                "centre_threat": np.round(r.centre_threat, 4).tolist(),
+                                "alarm": r.alarm.astype(int).tolist(),
                                 "command": r.commands, "resets_at": r.resets} for r in runs},
     })
-    cols = ["sequence", "frames", "positives", "alarms", "AUC", "AUC max", "precision", "recall",
-            "F1", "accuracy", "lead frames"]
-    rows = [[name, d["frames"], d["positives"], d["alarms"], d["auc"], d["auc_max_sector"],
-             d["precision"], d["recall"], d["f1"], d["accuracy"], d["warning_lead_frames"]]
-            for name, d in per_seq.items()]
-    rows.append(["overall", overall["frames"], overall["positives"], overall["alarms"],
-                 overall["auc"], overall["auc_max_sector"], overall["precision"],
-                 overall["recall"], overall["f1"], overall["accuracy"],
-                 overall["mean_warning_lead_frames"]])
-    rows.append(["DroNet (paper)", None, None, None, None, None, None, None, DRONET["f1"],
-                 DRONET["accuracy"], None])
+    cols = ["sequence", "frames", "positives", "alarms", "AUC clock", "AUC centre", "AUC max",
+            "precision", "recall", "F1", "accuracy", "F1 always-alarm", "lead frames"]
+
+    def row(name: str, d: dict[str, Any], lead: Any) -> list[Any]:
+        return [name, d["frames"], d["positives"], d["alarms"], d["auc"], d["auc_centre_threat"],
+                d["auc_max_sector"], d["precision"], d["recall"], d["f1"], d["accuracy"],
+                d["f1_always_alarm"], lead]
+
+    rows = [row(name, d, d["warning_lead_frames"]) for name, d in per_seq.items()]
+    rows.append(row("overall", overall, overall["mean_warning_lead_frames"]))
+    rows.append(["DroNet (paper)", None, None, None, None, None, None, None, None, DRONET["f1"],
+                 DRONET["accuracy"], None, None])
     rep.section(f"Per sequence and pooled, {fps:g} fps assumed", table(cols, rows))
     rep.section(
         "How it is scored",
-        "Score = centre-sector threat per frame (AUC max = the largest sector threat instead); "
-        "alarm = the command is not forward. Lead = first label-1 frame minus the onset of the "
-        "alarm active there (negative: the alarm came late). DroNet's figures are on its own "
-        "test set (a CNN trained on labelled collisions); looming is not trained.",
+        "AUC clock = ROC AUC of the contact-clock risk per frame (the predicted contact of the "
+        "approaching obstacles ahead, remembered through frames without a measurement: "
+        "looming.control.clock); AUC centre = of the centre-sector threat the controller "
+        "compares with its threshold; AUC max = of the largest sector threat. Alarm = the "
+        "command is not forward; F1 always-alarm = the F1 of an alarm on every frame, the "
+        "baseline the decision must beat. Lead = first label-1 frame minus the onset of the "
+        "alarm active there (negative: the alarm came late). Cuts: the pipeline and the clock "
+        "are reset only at gaps in the frame numbers; cuts inside a numbered run are not "
+        "detected (docs/eval.md). DroNet's figures are on its own test set (a CNN trained on "
+        "labelled collisions); looming is not trained.",
     )
     fig, axes_list = new_figure(7, 2.2 * len(runs), rows=len(runs))
     for ax, r in zip(axes_list, runs, strict=True):
         x = np.arange(len(r.score))
         ax.fill_between(x, 0, r.seq.labels.astype(float), step="mid", color="red", alpha=0.15,
                         label="label 1")
-        ax.plot(x, r.score, label="centre threat", lw=1)
+        ax.plot(x, r.score, label="contact-clock risk", lw=1.2)
+        ax.plot(x, r.centre_threat, label="centre threat", lw=0.8, alpha=0.7)
         ax.plot(x, r.alarm * 0.95, "k.", ms=3, label="alarm")
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(r.seq.name, fontsize=9)
@@ -235,7 +265,9 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
     rep.plot("collision_sequences.png", fig)
     fig, ax = new_figure(4.5, 4.5)
     fpr, tpr = roc_curve(score, labels)
-    ax.plot(fpr, tpr, label=f"centre threat, AUC {overall['auc']:.3f}")
+    ax.plot(fpr, tpr, label=f"contact clock, AUC {overall['auc']:.3f}")
+    fpr, tpr = roc_curve(centre, labels)
+    ax.plot(fpr, tpr, label=f"centre threat, AUC {overall['auc_centre_threat']:.3f}")
     ax.plot([0, 1], [0, 1], "k:", lw=0.8)
     ax.set_xlabel("false positive rate")
     ax.set_ylabel("true positive rate")
