@@ -96,3 +96,10 @@ def test_the_contact_clock_is_the_score_and_the_centre_threat_is_kept(tmp_path, 
     assert len(frames["score"]) == len(frames["centre_threat"]) == 15
     assert rep.data["score"] == "contact-clock risk"
     assert "F1 always-alarm" in rep.text()
+
+
+def test_the_elapsed_baseline_ranks_frames_by_their_position_in_each_sequence():
+    labels = np.array([0, 0, 1, 1, 0, 1], bool)  # two sequences of 4 and 2 frames
+    d = scores_of(np.zeros(6), np.zeros(6), np.zeros(6, bool), labels, lengths=[4, 2])
+    # positions 0, .25, .5, .75 | 0, .5: the positives (.5, .75, .5) all rank above (0, .25, 0)
+    assert d["auc_elapsed"] == 1.0

@@ -161,18 +161,28 @@ def warning_lead(alarm: np.ndarray, labels: np.ndarray) -> int | None:
     return first - int(later[0]) if later.size else None
 
 
+def elapsed(lengths: list[int]) -> np.ndarray:
+    """Each frame's position in its sequence, ``k / n`` for frame ``k`` of ``n``: a score that
+    knows nothing of the images, only that an approach ends closer than it starts."""
+    return np.concatenate([np.arange(n) / max(1, n) for n in lengths]) if lengths else np.zeros(0)
+
+
 def scores_of(score: np.ndarray, max_threat: np.ndarray, alarm: np.ndarray,
-              labels: np.ndarray, centre_threat: np.ndarray | None = None) -> dict[str, Any]:
+              labels: np.ndarray, centre_threat: np.ndarray | None = None,
+              lengths: list[int] | None = None) -> dict[str, Any]:
     """AUC of the score (and of the max sector and centre threats), the decision's metrics and
-    those of an alarm on every frame (``f1_always_alarm``, ``accuracy_always_alarm``)."""
+    two baselines that look at no image: an alarm on every frame (``f1_always_alarm``,
+    ``accuracy_always_alarm``) and the AUC of the frame's position in its sequence
+    (``auc_elapsed``, sequences of ``lengths`` frames; one sequence when not given)."""
     s = binary_scores(confusion(alarm, labels))
     always = binary_scores(confusion(np.ones(labels.size, bool), labels))
+    pos = elapsed(lengths if lengths is not None else [int(labels.size)])
     return {
         "frames": int(labels.size), "positives": int(labels.sum()),
         "alarms": int(alarm.sum()),
         "auc": roc_auc(score, labels),
         "auc_centre_threat": roc_auc(score if centre_threat is None else centre_threat, labels),
-        "auc_max_sector": roc_auc(max_threat, labels),
+        "auc_max_sector": roc_auc(max_threat, labels), "auc_elapsed": roc_auc(pos, labels),
         "precision": s["precision"], "recall": s["recall"], "f1": s["f1"],
         "accuracy": s["accuracy"], "tp": s["tp"], "fp": s["fp"], "tn": s["tn"], "fn": s["fn"],
         "f1_always_alarm": always["f1"], "accuracy_always_alarm": always["accuracy"],
@@ -209,7 +219,7 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
     mx = np.concatenate([r.max_threat for r in runs])
     alarm = np.concatenate([r.alarm for r in runs])
     labels = np.concatenate([r.seq.labels for r in runs])
-    overall = scores_of(score, mx, alarm, labels, centre)
+    overall = scores_of(score, mx, alarm, labels, centre, [len(r.score) for r in runs])
     leads = [d["warning_lead_frames"] for d in per_seq.values() if d["warning_lead_frames"] is not None]
     overall["mean_warning_lead_frames"] = float(np.mean(leads)) if leads else None
     rep.overall.update(overall)
@@ -224,16 +234,17 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
                                 "command": r.commands, "resets_at": r.resets} for r in runs},
     })
     cols = ["sequence", "frames", "positives", "alarms", "AUC clock", "AUC centre", "AUC max",
-            "precision", "recall", "F1", "accuracy", "F1 always-alarm", "lead frames"]
+            "AUC elapsed", "precision", "recall", "F1", "accuracy", "F1 always-alarm",
+            "lead frames"]
 
     def row(name: str, d: dict[str, Any], lead: Any) -> list[Any]:
         return [name, d["frames"], d["positives"], d["alarms"], d["auc"], d["auc_centre_threat"],
-                d["auc_max_sector"], d["precision"], d["recall"], d["f1"], d["accuracy"],
+                d["auc_max_sector"], d["auc_elapsed"], d["precision"], d["recall"], d["f1"], d["accuracy"],
                 d["f1_always_alarm"], lead]
 
     rows = [row(name, d, d["warning_lead_frames"]) for name, d in per_seq.items()]
     rows.append(row("overall", overall, overall["mean_warning_lead_frames"]))
-    rows.append(["DroNet (paper)", None, None, None, None, None, None, None, None, DRONET["f1"],
+    rows.append(["DroNet (paper)", None, None, None, None, None, None, None, None, None, DRONET["f1"],
                  DRONET["accuracy"], None, None])
     rep.section(f"Per sequence and pooled, {fps:g} fps assumed", table(cols, rows))
     rep.section(
@@ -241,9 +252,10 @@ def _report(root: Path, runs: list[SequenceRun], mode: Mode, fps: float) -> Repo
         "AUC clock = ROC AUC of the contact-clock risk per frame (the predicted contact of the "
         "approaching obstacles ahead, remembered through frames without a measurement: "
         "looming.control.clock); AUC centre = of the centre-sector threat the controller "
-        "compares with its threshold; AUC max = of the largest sector threat. Alarm = the "
-        "command is not forward; F1 always-alarm = the F1 of an alarm on every frame, the "
-        "baseline the decision must beat. Lead = first label-1 frame minus the onset of the "
+        "compares with its threshold; AUC max = of the largest sector threat; AUC elapsed = of "
+        "the frame's position in its sequence, a baseline that sees no image (an approach ends "
+        "closer than it starts). Alarm = the command is not forward; F1 always-alarm = the F1 "
+        "of an alarm on every frame, the baseline the decision must beat. Lead = first label-1 frame minus the onset of the "
         "alarm active there (negative: the alarm came late). Cuts: the pipeline and the clock "
         "are reset only at gaps in the frame numbers; cuts inside a numbered run are not "
         "detected (docs/eval.md). DroNet's figures are on its own test set (a CNN trained on "
