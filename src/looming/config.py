@@ -262,7 +262,10 @@ class DecisionConfig:
                                 lo=0.0, hi=1.0)
     confirm_frames: int = param(
         1, "start avoiding only when the centre threat reached on_threshold on this many of "
-        "the last confirm_window frames, this one included (1 = at once)",
+        "the last confirm_window frames, this one included (1 = at once). 2 of 3: PULP-Himax "
+        "F1 (10 fps) test_15 0.726 -> 0.874, test_2 0.564 -> 0.579, but the simulator's "
+        "proposed mode loses obstacles (experiments --runs 5: two-trees 10/10 -> 8/10; seed 7: "
+        "single-tree 5/5 -> 4/5, two-trees 8/10 -> 2/10): its warnings are single-frame spikes",
         unit="frames", lo=1, hi=100,
     )
     confirm_window: int = param(
@@ -314,7 +317,7 @@ class RiskConfig:
     memory_s: float = param(
         2.0, "forget the prediction when no approach was measured ahead for this long and the "
         "centre shows trackable texture (PULP-Himax, 3-20 fps: at 2 s the AUC is at least that "
-        "at 0.5 or 1 s in all 8 sequence x rate cells; see docs/eval.md)",
+        "at 0.5 or 1 s in all 8 sequence x rate cells, 4 s is mixed; see docs/eval.md)",
         unit="s", lo=0.0, hi=60.0,
     )
     min_points: int = param(

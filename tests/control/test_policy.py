@@ -64,3 +64,23 @@ def test_stops_when_every_sector_is_blocked():
 def test_velocities_are_clamped_to_the_limits():
     c = Controller(DecisionConfig(cruise_mps=5.0, max_speed_mps=2.0))
     assert c.decide(Threat(), [], 300, 0.0).velocity.vx_mps == pytest.approx(2.0)
+
+
+def test_by_default_one_frame_at_on_threshold_starts_an_avoidance():
+    c = Controller(DecisionConfig())
+    assert c.decide(Threat(0.0, 0.9, 0.0), [_ob(110, 30, 0.9)], 300, 0.0).command is Command.RIGHT
+
+
+def test_confirm_needs_k_of_the_last_m_frames_at_on_threshold():
+    cfg = DecisionConfig(confirm_frames=2, confirm_window=3)
+    c = Controller(cfg)
+    spike, calm = Threat(0.0, 0.9, 0.0), Threat(0.0, 0.1, 0.0)
+    obs = [_ob(110, 30, 0.9)]
+    assert c.decide(spike, obs, 300, 0.0).command is Command.FORWARD  # a single spike
+    assert c.decide(calm, [], 300, 0.1).command is Command.FORWARD
+    assert c.decide(calm, [], 300, 0.2).command is Command.FORWARD
+    assert c.decide(spike, obs, 300, 0.3).command is Command.FORWARD  # the first spike is 3 ago
+    assert c.decide(calm, [], 300, 0.4).command is Command.FORWARD
+    assert c.decide(spike, obs, 300, 0.5).command is Command.RIGHT  # 2 of the last 3
+    c.reset()
+    assert c.decide(spike, obs, 300, 1.0).command is Command.FORWARD  # reset forgets them
