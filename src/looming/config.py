@@ -265,7 +265,8 @@ class DecisionConfig:
         "the last confirm_window frames, this one included (1 = at once). 2 of 3: PULP-Himax "
         "F1 (10 fps) test_15 0.726 -> 0.874, test_2 0.564 -> 0.579, but the simulator's "
         "proposed mode loses obstacles (experiments --runs 5: two-trees 10/10 -> 8/10; seed 7: "
-        "single-tree 5/5 -> 4/5, two-trees 8/10 -> 2/10): its warnings are single-frame spikes",
+        "single-tree 5/5 -> 4/5, two-trees 8/10 -> 2/10) and the bottle clip's first avoidance "
+        "moves from frame 36 to 78: real warnings are often single-frame spikes",
         unit="frames", lo=1, hi=100,
     )
     confirm_window: int = param(
