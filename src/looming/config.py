@@ -83,15 +83,16 @@ class ForegroundConfig:
         1.0, "run the background model on the frame shrunk by this factor (area average; "
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
+    model_sampling: str = param(
+        "all", "speed option: the pixels that feed the background model in frames at least "
+        "twice model_width_px wide: all, checkerboard (half, in a quincunx), rows or columns "
+        "(every other one: half), grid (every other pixel of every other row: a quarter); the "
+        "mask is still closed and filtered at full size",
+        choices=("all", "checkerboard", "rows", "columns", "grid"),
+    )
     model_width_px: int = param(
-        0, "speed option, off by default: frames at least twice this wide feed the background "
-        "model every other pixel of every other row (the full per-pixel model on a quarter of the "
-        "pixels; the mask is still closed and filtered at full size). 320 at 640x360 (bikes, one "
-        "core): foreground 4.2 -> 1.65 ms, pipeline 9.5 -> 4.8 ms median; looming-bottle "
-        "unchanged; but the simulator's two-trees flight collided in 1 of 3 runs (0 of 3 at full "
-        "resolution), the single-tree clearance fell to 0.40 m in 1 of 3, and the synthetic "
-        "approach is seen 2-7 frames later. The step is at most 2 (0 = off)",
-        unit="px", lo=0, hi=100000,
+        320, "frames at least twice this wide feed the background model per model_sampling "
+        "(0 = always all pixels)", unit="px", lo=0, hi=100000,
     )
 
 

@@ -70,30 +70,58 @@ def test_coarse_scale_search_finds_the_same_scale_as_the_full_search():
         assert (coarse[1] > -1).sum() < len(scales)  # it did skip scales
 
 
-def test_small_frames_get_the_background_model_at_full_resolution():
+SAMPLINGS = ("checkerboard", "rows", "columns", "grid")
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_small_frames_get_the_background_model_at_full_resolution(sampling):
     frames = [f for f, _ in ApproachScene(width=320, height=240, n_frames=12).frames()]
-    fast_cfg = ForegroundConfig()
-    fast_cfg.model_width_px = 320
-    a, b = Foreground(fast_cfg), Foreground(ForegroundConfig())
+    fast_cfg = ForegroundConfig(model_sampling=sampling, model_width_px=320)
+    a, b = Foreground(fast_cfg), Foreground(ForegroundConfig(model_sampling="all"))
     for f in frames:
         g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
         np.testing.assert_array_equal(a.process(g), b.process(g))
 
 
-def test_the_subsampled_model_is_off_by_default():
-    assert Foreground(ForegroundConfig()).model_step(1280) == 1
+def test_model_width_zero_always_models_every_pixel():
+    fg = Foreground(ForegroundConfig(model_sampling="checkerboard", model_width_px=0))
+    assert fg.sampling_for(1280) == "all"
+    assert Foreground(ForegroundConfig(model_sampling="grid")).model_step(1280) == 2
 
 
-def test_large_frames_give_a_full_size_mask_from_the_subsampled_model():
-    fast_cfg = ForegroundConfig()
-    fast_cfg.model_width_px = 320
-    fg = Foreground(fast_cfg)
-    assert fg.model_step(1280) == 2 and fg.model_step(640) == 2 and fg.model_step(639) == 1
-    data = synthetic_input((640, 360), n_frames=30)
-    masks = [fg.process(cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for f in data.images]
-    assert masks[-1].shape == (360, 640)
-    assert fg.raw.shape == (360, 640)
-    assert set(np.unique(np.concatenate(masks))) == {0, 255}  # the approaching object is found
+def _moving_square(n=12, shape=(360, 640), odd_width=False):
+    """A static textured background and a bright textured square that moves right 6 px a frame."""
+    h, w = shape[0], shape[1] + (1 if odd_width else 0)
+    bg = texture((h, w), 3, blob_px=6.0)
+    sq = np.clip(texture((80, 80), 4, blob_px=4.0).astype(np.int16) + 60, 0, 255).astype(np.uint8)
+    out = []
+    for k in range(n):
+        f = bg.copy()
+        x = 200 + 6 * k
+        f[140:220, x : x + 80] = sq
+        out.append((f, (x, 140, 80, 80)))
+    return out
+
+
+@pytest.mark.parametrize("odd_width", [False, True], ids=["640", "641"])
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_a_sampled_model_finds_what_the_full_model_finds(sampling, odd_width):
+    frames = _moving_square(odd_width=odd_width)
+    full = Foreground(ForegroundConfig(model_sampling="all"))
+    fast = Foreground(ForegroundConfig(model_sampling=sampling, model_width_px=320))
+    for f, _ in frames:
+        m_full, m_fast = full.process(f), fast.process(f)
+    f, box = frames[-1]
+    assert m_fast.shape == f.shape and fast.raw.shape == f.shape
+    assert set(np.unique(m_fast)) <= {0, 255}
+    x, y, w, h = box
+    inside_full = (m_full[y : y + h, x : x + w] > 0).mean()
+    inside_fast = (m_fast[y : y + h, x : x + w] > 0).mean()
+    assert inside_full > 0.5  # the moving square is foreground for the full model
+    assert inside_fast > 0.8 * inside_full
+    union = np.count_nonzero((m_full > 0) | (m_fast > 0))
+    inter = np.count_nonzero((m_full > 0) & (m_fast > 0))
+    assert inter / union > 0.7
 
 
 def test_what_the_pipeline_carries_stays_bounded_on_a_long_run():
@@ -125,3 +153,37 @@ def test_painted_circles_on_a_colour_image_match_opencv(thickness):
     got = np.zeros((70, 100, 3), np.uint8)
     paint_circles(got, pts, 3, (0, 200, 255), thickness=thickness)
     np.testing.assert_array_equal(got, want)
+
+
+def test_contour_areas_are_opencvs():
+    from looming.perception.foreground import contour_areas
+
+    rng = np.random.default_rng(0)
+    for k in range(20):
+        mask = (rng.random((120, 160)) > rng.uniform(0.6, 0.99)).astype(np.uint8) * 255
+        if k % 2:
+            mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        assert len(contours) > 0
+        expected = np.array([cv2.contourArea(c) for c in contours])
+        np.testing.assert_array_equal(contour_areas(contours), expected)
+    assert contour_areas([]).shape == (0,)
+
+
+def test_gain_compensation_uses_each_frames_mean_once_and_right():
+    from looming.config import TrackingConfig
+    from looming.perception.tracking import Tracking, match_gain
+
+    a = _frame(1)
+    b = cv2.convertScaleAbs(a, alpha=1.2)  # exposure up by 20%
+    pts = cv2.goodFeaturesToTrack(a, 50, 0.05, 5).reshape(-1, 2)
+    tr = Tracking(TrackingConfig())
+    ok, nxt = tr.process(a, b, pts)
+    assert ok.mean() > 0.9 and np.abs(nxt[ok] - pts[ok]).max() < 0.5
+    # the cached mean of b is b's: the next call gives what a fresh stage gives
+    c = cv2.convertScaleAbs(a, alpha=0.9)
+    ok2, nxt2 = tr.process(b, c, pts)
+    ok3, nxt3 = Tracking(TrackingConfig()).process(b, c, pts)
+    np.testing.assert_array_equal(ok2, ok3)
+    np.testing.assert_array_equal(nxt2, nxt3)
+    np.testing.assert_array_equal(match_gain(a, b), match_gain(a, b, float(a.mean()), float(b.mean())))

@@ -8,7 +8,7 @@ rest are filled, giving a binary mask.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -57,6 +57,26 @@ def roi_rect(shape: tuple[int, ...], roi: list[float]) -> tuple[int, int, int, i
     return x0, y0, x1 - x0, y1 - y0
 
 
+def contour_areas(contours: Sequence[np.ndarray]) -> np.ndarray:
+    """``(N,) float64`` area of each contour, as ``cv2.contourArea`` gives it (the shoelace
+    formula on the integer vertices, exact in float64), for all contours in one numpy pass.
+
+    Args:
+        contours: ``findContours`` output, each ``(K, 1, 2) int32``.
+    """
+    n = len(contours)
+    if n == 0:
+        return np.zeros(0)
+    lengths = np.fromiter((len(c) for c in contours), np.int64, n)
+    pts = np.concatenate(contours).reshape(-1, 2).astype(np.float64)
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    nxt = np.arange(1, pts.shape[0] + 1)
+    nxt[starts + lengths - 1] = starts  # each contour's last vertex joins its first
+    x, y = pts[:, 0], pts[:, 1]
+    cross = x * y[nxt] - x[nxt] * y
+    return np.abs(np.add.reduceat(cross, starts)) / 2.0
+
+
 def filter_contours(mask: np.ndarray, min_area_px: float, fill: bool = True) -> np.ndarray:
     """Drop contours with an area under ``min_area_px`` and fill the others (Algorithm 1).
 
@@ -70,7 +90,8 @@ def filter_contours(mask: np.ndarray, min_area_px: float, fill: bool = True) -> 
     """
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     out = np.zeros_like(mask)
-    kept = [c for c in contours if cv2.contourArea(c) >= min_area_px]
+    areas = contour_areas(contours)
+    kept = [contours[int(i)] for i in np.flatnonzero(areas >= min_area_px)]
     if kept:
         cv2.drawContours(out, kept, -1, 255, thickness=cv2.FILLED)
         if not fill:
@@ -108,12 +129,56 @@ class Foreground(Stage):
             self._kernel_cache = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         return self._kernel_cache
 
+    def sampling_for(self, width_px: int) -> str:
+        """The pixels that feed the background model for a region ``width_px`` wide: the
+        configured ``model_sampling`` when the region is at least twice ``model_width_px`` wide,
+        else ``all``."""
+        cfg = self.cfg
+        if cfg.model_width_px <= 0 or cfg.downscale > 1.0:
+            return "all"
+        return cfg.model_sampling if width_px >= 2 * cfg.model_width_px else "all"
+
     def model_step(self, width_px: int) -> int:
-        """The pixel step of the background model for a region ``width_px`` wide: 2 when it
-        is at least twice ``model_width_px``, else 1 (every pixel)."""
-        if self.cfg.model_width_px <= 0 or self.cfg.downscale > 1.0:
-            return 1
-        return 2 if width_px >= 2 * self.cfg.model_width_px else 1
+        """2 when the background model sees every other pixel of every other row, else 1."""
+        return 2 if self.sampling_for(width_px) == "grid" else 1
+
+    def _apply(self, region: np.ndarray, sampling: str) -> np.ndarray:
+        """The raw model mask of ``region`` at its full size, the model fed per ``sampling``.
+
+        Each sampled pixel always feeds the same Gaussian mixture, so the model of every pixel
+        it sees is exact; the pixels it does not see take the label of their sampled neighbour
+        to the left (``checkerboard``, ``columns``), above (``rows``) or both (``grid``).
+        """
+        model = self._model
+        assert model is not None
+        lr = self.cfg.learning_rate
+        if sampling == "all":
+            return model.apply(region, learningRate=lr)
+        h, w = region.shape[:2]
+        if sampling == "grid":
+            small = np.ascontiguousarray(region[::2, ::2])
+            return cv2.resize(model.apply(small, learningRate=lr), (w, h),
+                              interpolation=cv2.INTER_NEAREST)
+        if sampling == "rows":
+            small = np.ascontiguousarray(region[::2])
+            return np.repeat(model.apply(small, learningRate=lr), 2, axis=0)[:h]
+        if sampling == "columns":
+            small = np.ascontiguousarray(region[:, ::2])
+            return np.repeat(model.apply(small, learningRate=lr), 2, axis=1)[:, :w]
+        # checkerboard: even rows feed their even columns, odd rows their odd columns
+        hw = w // 2
+        q = np.empty((h, hw), np.uint8)
+        q[0::2] = region[0::2, 0 : 2 * hw : 2]
+        q[1::2] = region[1::2, 1 : 2 * hw : 2]
+        mq = model.apply(q, learningRate=lr)
+        raw = np.empty((h, w), np.uint8)
+        raw[0::2, 0 : 2 * hw : 2] = mq[0::2]
+        raw[0::2, 1 : 2 * hw : 2] = mq[0::2]
+        raw[1::2, 1 : 2 * hw : 2] = mq[1::2]
+        raw[1::2, 0 : 2 * hw : 2] = mq[1::2]
+        if w % 2:
+            raw[:, -1] = raw[:, -2]
+        return raw
 
     def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
         cfg = self.cfg
@@ -122,18 +187,13 @@ class Foreground(Stage):
         x, y, w, h = roi_rect(grey.shape, cfg.roi)
         whole = (x, y, w, h) == (0, 0, grey.shape[1], grey.shape[0])
         region = grey if whole else grey[y : y + h, x : x + w]
-        step = self.model_step(w)
         if cfg.downscale > 1.0:
             small = cv2.resize(region, (max(1, int(w / cfg.downscale)), max(1, int(h / cfg.downscale))),
                                interpolation=cv2.INTER_AREA)
             raw_small = self._model.apply(small, learningRate=cfg.learning_rate)
             raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
-        elif step > 1:
-            small = np.ascontiguousarray(region[::step, ::step])
-            raw_small = self._model.apply(small, learningRate=cfg.learning_rate)
-            raw = cv2.resize(raw_small, (w, h), interpolation=cv2.INTER_NEAREST)
         else:
-            raw = self._model.apply(region, learningRate=cfg.learning_rate)
+            raw = self._apply(region, self.sampling_for(w))
         # MOG2 shadows (127) count as background
         cv2.threshold(raw, 127, 255, cv2.THRESH_BINARY, dst=raw)
         if filter_contours_ and cfg.close_px > 1:

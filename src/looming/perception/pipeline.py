@@ -254,8 +254,11 @@ class Pipeline:
             scale = score = float("nan")
             ttc = float("inf")
             approaching = False
-            done = False
-            if base_tracks is not None:
+            # entirely below the flight altitude: ground passing under, threat 0 whatever its
+            # expansion, so it is not measured (a template match can cost milliseconds)
+            ground = box[1] > d.ground_row * shape[0]
+            done = ground
+            if base_tracks is not None and not done:
                 tb, ids_b, pts_b = base_tracks
                 _, ig, ib = np.intersect1d(ids[idx], ids_b, assume_unique=True,
                                            return_indices=True)
@@ -276,7 +279,7 @@ class Pipeline:
                 ttc = float("inf")
             threat = obstacle_threat(n_near, near_fraction, is_near, approaching, ttc, d,
                                      use_flow=cfg.depth.enabled, use_expansion=pc.enabled)
-            if box[1] > d.ground_row * shape[0]:  # entirely below the flight altitude: ground
+            if ground:
                 threat = 0.0
             c = p.mean(axis=0)
             out.append(Obstacle(

@@ -10,10 +10,19 @@ from looming.config import TrackingConfig
 from looming.perception.base import Stage
 
 
-def match_gain(prev_grey: np.ndarray, grey: np.ndarray) -> np.ndarray:
+def mean_grey(grey: np.ndarray) -> float:
+    """The mean grey level of ``grey`` (``cv2.mean``: the same value as ``grey.mean()`` for
+    ``uint8``, without numpy's temporary array)."""
+    return float(cv2.mean(grey)[0])
+
+
+def match_gain(prev_grey: np.ndarray, grey: np.ndarray, m_prev: float | None = None,
+               m_now: float | None = None) -> np.ndarray:
     """``prev_grey`` scaled by the ratio of the two frames' mean brightness (an exposure or gain
-    change multiplies every pixel; LK assumes constant brightness)."""
-    m_prev, m_now = float(prev_grey.mean()), float(grey.mean())
+    change multiplies every pixel; LK assumes constant brightness). ``m_prev`` and ``m_now`` are
+    the frames' means when the caller has them."""
+    m_prev = mean_grey(prev_grey) if m_prev is None else m_prev
+    m_now = mean_grey(grey) if m_now is None else m_now
     if m_prev < 1.0 or abs(m_now / m_prev - 1.0) < 0.01:
         return prev_grey
     return cv2.convertScaleAbs(prev_grey, alpha=m_now / m_prev)
@@ -32,6 +41,10 @@ class Tracking(Stage):
         self.cfg = cfg
         self._criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT,
                           cfg.max_iterations, cfg.epsilon)
+        self._last: tuple[np.ndarray, float] | None = None  # the last frame seen and its mean
+
+    def reset(self) -> None:
+        self._last = None
 
     def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = self.cfg.window_px
@@ -48,7 +61,12 @@ class Tracking(Stage):
             return np.zeros(0, bool), np.empty((0, 2), np.float32)
         pts = np.ascontiguousarray(points, dtype=np.float32)
         if self.cfg.gain_compensation:
-            prev_grey = match_gain(prev_grey, grey)
+            # each frame's mean is computed once: this frame is the next call's previous one
+            last = self._last
+            m_prev = last[1] if last is not None and last[0] is prev_grey else None
+            m_now = mean_grey(grey)
+            self._last = (grey, m_now)
+            prev_grey = match_gain(prev_grey, grey, m_prev, m_now)
         nxt, ok = self._lk(prev_grey, grey, pts)
         if self.cfg.fb_max_px > 0:
             back, ok_back = self._lk(grey, prev_grey, nxt)
