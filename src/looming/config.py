@@ -84,10 +84,16 @@ class ForegroundConfig:
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
     model_sampling: str = param(
-        "all", "speed option: the pixels that feed the background model in frames at least "
-        "twice model_width_px wide: all, checkerboard (half, in a quincunx), rows or columns "
-        "(every other one: half), grid (every other pixel of every other row: a quarter); the "
-        "mask is still closed and filtered at full size",
+        "checkerboard", "the pixels that feed the background model in frames at least twice "
+        "model_width_px wide: all; checkerboard (half, in a quincunx: each row every other "
+        "pixel, alternating); rows or columns (every other one); grid (a quarter: every other "
+        "pixel of every other row). Each sampled pixel keeps its exact model and lends its label "
+        "to its unsampled neighbour; the mask is closed and filtered at full size. checkerboard "
+        "(default) at 640x360 on one core: pipeline median 10.1 -> 7.0 ms (bikes); simulator "
+        "closed loop, proposed, 5 runs x 3 scenarios x seeds scenario/7/3/11: 97 of 100 obstacles "
+        "avoided (all: 95, grid: 46 of the first 50 like all); synthetic approach: the same first "
+        "approaching frame +-1 in 5 of 6 placements (one 5 frames later; grid: 2-3 later in all "
+        "6); frames under 640 px (looming-bottle) unchanged",
         choices=("all", "checkerboard", "rows", "columns", "grid"),
     )
     model_width_px: int = param(

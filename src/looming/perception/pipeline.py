@@ -17,6 +17,7 @@ import time
 import cv2
 import numpy as np
 
+from looming import allocator
 from looming.config import Config, Mode
 from looming.control.policy import (
     Controller,
@@ -71,11 +72,13 @@ class Pipeline:
         config: parameters (defaults from :class:`~looming.config.Config`).
         mode: ``proposed``, ``no-foreground``, ``flow-only`` or ``template-only``.
 
-    Call :meth:`process` once per frame in time order. A change of frame size, or time going
+    Creating one applies :func:`looming.allocator.tune` (process-wide; ``LOOMING_MALLOC_TUNING=0``
+    turns it off). Call :meth:`process` once per frame in time order. A change of frame size, or time going
     backwards, resets every stage (logged, and ``FrameResult.reset`` is set).
     """
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED) -> None:
+        allocator.tune()  # frame-sized buffers from the heap, not fresh pages (looming.allocator)
         self.mode = Mode.parse(mode)
         self.config = self.mode.apply((config or Config()).validate())
         cfg = self.config
