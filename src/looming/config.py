@@ -83,15 +83,22 @@ class ForegroundConfig:
         1.0, "run the background model on the frame shrunk by this factor (area average; "
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
+    model_sampling: str = param(
+        "checkerboard", "the pixels that feed the background model in frames at least twice "
+        "model_width_px wide: all; checkerboard (half, in a quincunx: each row every other "
+        "pixel, alternating); rows or columns (every other one); grid (a quarter: every other "
+        "pixel of every other row). Each sampled pixel keeps its exact model and lends its label "
+        "to its unsampled neighbour; the mask is closed and filtered at full size. checkerboard "
+        "(default) at 640x360 on one core: pipeline median 10.1 -> 7.0 ms (bikes); simulator "
+        "closed loop, proposed, 5 runs x 3 scenarios x seeds scenario/7/3/11: 97 of 100 obstacles "
+        "avoided (all: 95, grid: 46 of the first 50 like all); synthetic approach: the same first "
+        "approaching frame +-1 in 5 of 6 placements (one 5 frames later; grid: 2-3 later in all "
+        "6); frames under 640 px (looming-bottle) unchanged",
+        choices=("all", "checkerboard", "rows", "columns", "grid"),
+    )
     model_width_px: int = param(
-        0, "speed option, off by default: frames at least twice this wide feed the background "
-        "model every other pixel of every other row (the full per-pixel model on a quarter of the "
-        "pixels; the mask is still closed and filtered at full size). 320 at 640x360 (bikes, one "
-        "core): foreground 4.2 -> 1.65 ms, pipeline 9.5 -> 4.8 ms median; looming-bottle "
-        "unchanged; but the simulator's two-trees flight collided in 1 of 3 runs (0 of 3 at full "
-        "resolution), the single-tree clearance fell to 0.40 m in 1 of 3, and the synthetic "
-        "approach is seen 2-7 frames later. The step is at most 2 (0 = off)",
-        unit="px", lo=0, hi=100000,
+        320, "frames at least twice this wide feed the background model per model_sampling "
+        "(0 = always all pixels)", unit="px", lo=0, hi=100000,
     )
 
 

@@ -17,6 +17,7 @@ import time
 import cv2
 import numpy as np
 
+from looming import allocator
 from looming.config import Config, Mode
 from looming.control.policy import (
     Controller,
@@ -71,11 +72,13 @@ class Pipeline:
         config: parameters (defaults from :class:`~looming.config.Config`).
         mode: ``proposed``, ``no-foreground``, ``flow-only`` or ``template-only``.
 
-    Call :meth:`process` once per frame in time order. A change of frame size, or time going
+    Creating one applies :func:`looming.allocator.tune` (process-wide; ``LOOMING_MALLOC_TUNING=0``
+    turns it off). Call :meth:`process` once per frame in time order. A change of frame size, or time going
     backwards, resets every stage (logged, and ``FrameResult.reset`` is set).
     """
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED) -> None:
+        allocator.tune()  # frame-sized buffers from the heap, not fresh pages (looming.allocator)
         self.mode = Mode.parse(mode)
         self.config = self.mode.apply((config or Config()).validate())
         cfg = self.config
@@ -254,8 +257,11 @@ class Pipeline:
             scale = score = float("nan")
             ttc = float("inf")
             approaching = False
-            done = False
-            if base_tracks is not None:
+            # entirely below the flight altitude: ground passing under, threat 0 whatever its
+            # expansion, so it is not measured (a template match can cost milliseconds)
+            ground = box[1] > d.ground_row * shape[0]
+            done = ground
+            if base_tracks is not None and not done:
                 tb, ids_b, pts_b = base_tracks
                 _, ig, ib = np.intersect1d(ids[idx], ids_b, assume_unique=True,
                                            return_indices=True)
@@ -276,7 +282,7 @@ class Pipeline:
                 ttc = float("inf")
             threat = obstacle_threat(n_near, near_fraction, is_near, approaching, ttc, d,
                                      use_flow=cfg.depth.enabled, use_expansion=pc.enabled)
-            if box[1] > d.ground_row * shape[0]:  # entirely below the flight altitude: ground
+            if ground:
                 threat = 0.0
             c = p.mean(axis=0)
             out.append(Obstacle(
