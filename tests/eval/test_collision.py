@@ -74,8 +74,8 @@ def test_real_pulp_himax(shared_data):
     assert o["frames"] == 116 and o["positives"] == 56
     assert set(rep.data["sequences"]) == {"test_2", "test_15"}
     assert 0.0 <= o["auc"] <= 1.0 and 0.0 <= o["accuracy"] <= 1.0
-    # the contact clock ranks label-1 frames above label-0 frames on both real sequences, where
-    # the centre threat ranks them below (AUC 0.31 and 0.22 at the shipped defaults)
+    # the contact clock ranks label-1 frames above label-0 frames on both real sequences (the
+    # centre threat did not: AUC 0.31 and 0.22 before the clock)
     for name, d in rep.data["sequences"].items():
         assert d["auc"] > 0.5, name
     # the decision beats an alarm on every frame (F1 0.687 against 0.651)
