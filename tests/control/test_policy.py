@@ -84,3 +84,10 @@ def test_confirm_needs_k_of_the_last_m_frames_at_on_threshold():
     assert c.decide(spike, obs, 300, 0.5).command is Command.RIGHT  # 2 of the last 3
     c.reset()
     assert c.decide(spike, obs, 300, 1.0).command is Command.FORWARD  # reset forgets them
+
+
+def test_the_confirm_memory_holds_only_the_window():
+    c = Controller(DecisionConfig())
+    for k in range(50):
+        c.decide(Threat(0.0, 0.9, 0.0), [_ob(110, 30, 0.9)], 300, 0.1 * k)
+    assert len(c._above) == 1  # a long flight does not grow it

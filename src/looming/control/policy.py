@@ -15,6 +15,7 @@ returns to forward only after the centre threat stayed under ``off_threshold`` f
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -95,7 +96,8 @@ class Controller:
         self._clear_since: float | None = None
         self._side: Command | None = None  # the side of the last avoidance
         self._side_until = -math.inf  # ... remembered until this time, s
-        self._above: list[bool] = []  # the last frames' centre threat >= on_threshold
+        # the last confirm_window frames: centre threat >= on_threshold
+        self._above: deque[bool] = deque(maxlen=self.cfg.confirm_window)
 
     def _velocity(self, command: Command) -> Velocity:
         c = self.cfg
@@ -131,7 +133,7 @@ class Controller:
                t_s: float) -> ControlOutput:
         c = self.cfg
         blocked = min(threat.left, threat.centre, threat.right) >= c.stop_threshold
-        self._above = [*self._above[1 - c.confirm_window:], threat.centre >= c.on_threshold]
+        self._above.append(threat.centre >= c.on_threshold)
         if blocked:
             self.state, self._clear_since = Command.STOP, None
         elif self.state is Command.FORWARD:
