@@ -8,7 +8,7 @@ import numpy as np
 
 
 def group_points(points: np.ndarray, shape: tuple[int, ...], side_px: float,
-                 min_points: int) -> list[np.ndarray]:
+                 min_points: int, layers: np.ndarray | None = None) -> list[np.ndarray]:
     """Connected groups of points whose squares of side ``side_px`` touch.
 
     Args:
@@ -16,10 +16,19 @@ def group_points(points: np.ndarray, shape: tuple[int, ...], side_px: float,
         shape: the frame's shape ``(H, W, ...)``.
         side_px: side of the square drawn around each point, px.
         min_points: groups with fewer points are dropped.
+        layers: ``(N,) bool`` depth class of each point (near = True), or None: points of
+            different classes never share a group (thesis 4.4: the depth bins split closer
+            from further objects).
 
     Returns:
         One ``(K,) int64`` index array into ``points`` per group, largest first.
     """
+    if layers is not None and layers.any() and not layers.all():
+        groups: list[np.ndarray] = []
+        for layer in (np.flatnonzero(layers), np.flatnonzero(~layers)):
+            groups += [layer[g] for g in group_points(points[layer], shape, side_px, min_points)]
+        groups.sort(key=len, reverse=True)
+        return groups
     n = points.shape[0]
     if n == 0:
         return []

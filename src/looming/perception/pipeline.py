@@ -242,7 +242,8 @@ class Pipeline:
         cfg = self.config
         d = cfg.decision
         pc = cfg.proximity
-        groups = group_points(pts, shape, d.group_px, d.min_obstacle_points)
+        groups = group_points(pts, shape, d.group_px, d.min_obstacle_points,
+                              layers=near if d.group_by_depth and cfg.depth.enabled else None)
         groups = groups[: pc.max_obstacles]
         use_prox = pc.enabled and dt > 0
         base_frame = self.proximity.baseline() if use_prox and pc.method != "tracks" else None
