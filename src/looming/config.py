@@ -247,7 +247,7 @@ class DecisionConfig:
         "a trunk's points do not merge with the tree line behind it and dilute its growth "
         "(thesis 4.4 splits closer from further objects). Simulator closed loop, proposed, "
         "5 runs x 3 scenarios x seeds scenario/7/3/11: 100 of 100 obstacles avoided with it, "
-        "97 without (checkerboard background model); looming-bottle and the PULP collision "
+        "97 without (checkerboard background model; every pixel: 98 with, 95 without); looming-bottle and the PULP collision "
         "decisions unchanged; the synthetic approach found as early or up to 4 frames earlier")
     min_obstacle_points: int = param(4, "obstacles need at least this many points",
                                      unit="points", lo=1, hi=1000)
