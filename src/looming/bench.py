@@ -278,7 +278,7 @@ class set_threads:  # noqa: N801 - used like a function
 
 def run_bench(data: BenchInput, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
               frames: int | None = None, warmup: int = 30, threads: int = 1,
-              on_frame: Callable[[int], None] | None = None) -> BenchResult:
+              on_frame: Callable[[int], None] | None = None, passes: int = 1) -> BenchResult:
     """Time the pipeline on ``data``.
 
     Args:
@@ -288,15 +288,39 @@ def run_bench(data: BenchInput, config: Config | None = None, mode: Mode | str =
         warmup: frames run first on a separate pipeline, not timed.
         threads: OpenCV threads.
         on_frame: called with the frame number after each timed frame (progress).
+        passes: with more than 1, the clip is timed again on fresh pipelines (the same frames
+            give the same work) and ``extra["total_fastest"]`` holds the statistics of each
+            frame's fastest pass: what the code costs when nothing else interrupts it, on a
+            shared machine. The other figures are the first pass's.
     """
+    if passes < 1:
+        raise LoomingError("a benchmark needs at least one pass")
+    first_pass = _run_bench_once(data, config, mode, frames, warmup, threads, on_frame)
+    if passes == 1:
+        return first_pass
+    fastest = np.asarray(first_pass.total)
+    for _ in range(passes - 1):
+        again = _run_bench_once(data, config, mode, frames, 0, threads, on_frame)
+        fastest = np.minimum(fastest, np.asarray(again.total))
+    stats = _stats(list(fastest))
+    stats["max_ms"] = round(float(fastest.max()), 4)
+    first_pass.extra["passes"] = passes
+    first_pass.extra["total_fastest"] = stats
+    return first_pass
+
+
+def _run_bench_once(data: BenchInput, config: Config | None, mode: Mode | str,
+                    frames: int | None, warmup: int, threads: int,
+                    on_frame: Callable[[int], None] | None) -> BenchResult:
     with set_threads(threads):
         n = len(data.images) if frames is None else int(frames)
         if n < 1:
             raise LoomingError("a benchmark needs at least one frame")
-        warm = Pipeline(config, mode)
-        for image, t_s, i in data.stream(min(warmup, len(data.images))):
-            warm.process(image, t_s, i)
-        del warm
+        if warmup > 0:
+            warm = Pipeline(config, mode)
+            for image, t_s, i in data.stream(min(warmup, len(data.images))):
+                warm.process(image, t_s, i)
+            del warm
         pipe = Pipeline(config, mode)
         stages: dict[str, list[float]] = {s: [] for s in STAGES}
         total: list[float] = []

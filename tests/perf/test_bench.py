@@ -37,6 +37,22 @@ def test_one_record_per_resolution_and_thread_count(capsys):
         ("160x96", 1), ("160x96", 2), ("128x72", 1), ("128x72", 2)]
 
 
+def test_passes_report_each_frames_fastest_pass(capsys):
+    assert main(["bench", *SMALL, "--size", "160x96", "--json", "--passes", "3"]) == 0
+    (rec,) = _lines(capsys)
+    assert rec["passes"] == 3 and rec["frames"] == 12
+    fast = rec["total_fastest"]
+    # each frame's fastest of three passes is never slower than the first pass's time
+    assert fast["median_ms"] <= rec["total"]["median_ms"]
+    assert fast["max_ms"] >= fast["p99_ms"] >= fast["median_ms"] > 0
+
+
+def test_one_pass_has_no_fastest_record(capsys):
+    assert main(["bench", *SMALL, "--size", "160x96", "--json"]) == 0
+    (rec,) = _lines(capsys)
+    assert "total_fastest" not in rec
+
+
 def test_the_table_names_every_stage(capsys):
     assert main(["bench", *SMALL, "--size", "160x96"]) == 0
     out = capsys.readouterr().out
@@ -79,7 +95,8 @@ def test_frames_are_decoded_and_resized_before_timing(tmp_path):
     (["--input", "no/such/clip.mp4"], "not found"),
     (["--input", "synthetic", "--frames", "0"], "--frames"),
     (["--input", "synthetic", "--live", "--memory"], "separate"),
-], ids=["missing-input", "zero-frames", "live-and-memory"])
+    (["--input", "synthetic", "--passes", "0"], "--passes"),
+], ids=["missing-input", "zero-frames", "live-and-memory", "zero-passes"])
 def test_bad_arguments_give_one_sentence_and_exit_2(args, message, capsys):
     assert main(["bench", "--no-progress", *args]) == 2
     assert message in capsys.readouterr().err

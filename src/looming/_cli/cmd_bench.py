@@ -40,6 +40,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="frames to time (default: the clip once, 250 for bikes, 90 synthetic; "
                    "20000 with --memory); clips loop with time running on")
     p.add_argument("--warmup", type=int, default=30, metavar="N", help="untimed frames first")
+    p.add_argument("--passes", type=int, default=1, metavar="N",
+                   help="time the clip N times on fresh pipelines and also report each frame's "
+                   "fastest pass (total_fastest: the cost without interference, on a busy machine)")
     p.add_argument("--threads", type=int, nargs="+", default=[1], metavar="N",
                    help="OpenCV threads (default 1; several values show the scaling)")
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
@@ -75,6 +78,12 @@ def _table(rows: list[dict[str, Any]]) -> str:
         cells += [f"{r['fps']:.0f}", f"{r['features_per_frame']['median']:.0f}",
                   f"{r['memory_mb']['peak_rss']:.0f}"]
         lines.append("  ".join(f"{c:>10}" for c in cells))
+    for r in rows:
+        fast = r.get("total_fastest")
+        if fast:
+            lines.append(f"{r['input']} {r['resolution']} x{r['threads']}: each frame's fastest of "
+                         f"{r['passes']} passes: median {fast['median_ms']:.2f} ms, p99 "
+                         f"{fast['p99_ms']:.1f} ms, max {fast['max_ms']:.1f} ms")
     return "\n".join(lines)
 
 
@@ -86,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.frames is not None and args.frames < 1:
         raise LoomingError("--frames must be at least 1")
+    if args.passes < 1:
+        raise LoomingError("--passes must be at least 1")
     if any(t < 1 for t in args.threads):
         raise LoomingError("--threads must be at least 1")
     if args.live and args.memory:
@@ -135,13 +146,13 @@ def run(args: argparse.Namespace) -> int:
                               f"{rec['released']} released, {rec['processed']} processed, "
                               f"{rec['dropped']} dropped")
                     continue
-                n = args.frames or len(data.images)
+                n = (args.frames or len(data.images)) * args.passes
                 with bar(n, f"{label} x{threads}") as b:
                     if profiler is not None:
                         profiler.reset()
                         profiler.start()
                     res = bench.run_bench(data, cfg, mode, args.frames, args.warmup, threads,
-                                          on_frame=lambda _k: b.update(1))
+                                          on_frame=lambda _k: b.update(1), passes=args.passes)
                     if profiler is not None:
                         profiler.stop()
                         print(f"--- profile: {label}, {threads} thread(s)", file=sys.stderr)
