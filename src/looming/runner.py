@@ -150,6 +150,7 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
 
     Returns the summary (also written as ``summary.json``).
     """
+    from looming.control.clock import ContactClock
     from looming.viz.overlay import draw
 
     out = Path(out_dir)
@@ -165,8 +166,14 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
         if writer is not None:
             stack.callback(writer.close)
         stack.callback(source.close)
+        clock = ContactClock(pipeline.config)
         for frame, result in iterate(pipeline, source, max_frames, stats):
-            jsonl.write(json.dumps(result.to_json()) + "\n")
+            if result.reset:
+                clock.reset()
+            record = result.to_json()
+            width = frame.image.shape[1] if frame.image is not None else 0
+            record["risk"] = round(clock.update(result, width), 4) if width else 0.0
+            jsonl.write(json.dumps(record) + "\n")
             if writer is not None and frame.image is not None:
                 writer.write(draw(frame.image, result, pipeline.config.decision.centre_width))
             if on_frame is not None:

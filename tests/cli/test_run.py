@@ -28,6 +28,10 @@ def test_run_writes_frames_video_and_summary(clip, tmp_path, capsys):
     assert len(recs) == 45
     assert recs[0]["frame"] == 0 and recs[1]["t_s"] == pytest.approx(1 / 15, abs=1e-3)
     assert any(r["command"] in ("left", "right") for r in recs)
+    risk = [r["risk"] for r in recs]
+    assert all(0.0 <= v <= 1.0 for v in risk)
+    # the object ends 2 m away at 1 m/s: contact 2 s ahead is risk 0.5 (tau = ttc_threat_s = 2 s)
+    assert risk[0] == 0.0 and risk[-1] > 0.35
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] == 45 and summary["skipped_frames"] == 0
     assert set(summary["timings_ms"]["total"]) == {"median", "p99"}
