@@ -89,9 +89,11 @@ class ForegroundConfig:
         "pixel, alternating); rows or columns (every other one); grid (a quarter: every other "
         "pixel of every other row). Each sampled pixel keeps its exact model and lends its label "
         "to its unsampled neighbour; the mask is closed and filtered at full size. checkerboard "
-        "(default) at 640x360 on one core: pipeline median 10.1 -> 7.0 ms (bikes); simulator "
-        "closed loop, proposed, 5 runs x 3 scenarios x seeds scenario/7/3/11: 97 of 100 obstacles "
-        "avoided (all: 95, grid: 46 of the first 50 like all); synthetic approach: the same first "
+        "(default) at 640x360 on one core: MOG 4.2 -> 2.1 ms, pipeline median 8.5 -> 5.5 ms "
+        "(bikes, with the allocator setting); simulator closed loop, proposed, 5 runs x 3 "
+        "scenarios x seeds scenario/7/3/11/5/13: 142 of 150 obstacles avoided (all: 145), with "
+        "group_by_depth 146 (all: 148), so it costs about 2 in 150 (grid: 46 of the first 50 like "
+        "all); synthetic approach: the same first "
         "approaching frame +-1 in 5 of 6 placements (one 5 frames later; grid: 2-3 later in all "
         "6); frames under 640 px (looming-bottle) unchanged",
         choices=("all", "checkerboard", "rows", "columns", "grid"),
@@ -246,9 +248,9 @@ class DecisionConfig:
         True, "group near and far points (the depth stage's bins) into separate obstacles, so "
         "a trunk's points do not merge with the tree line behind it and dilute its growth "
         "(thesis 4.4 splits closer from further objects). Simulator closed loop, proposed, "
-        "5 runs x 3 scenarios x seeds scenario/7/3/11: 100 of 100 obstacles avoided with it, "
-        "97 without (checkerboard background model; every pixel: 98 with, 95 without); looming-bottle and the PULP collision "
-        "decisions unchanged; the synthetic approach found as early or up to 4 frames earlier")
+        "5 runs x 3 scenarios x seeds scenario/7/3/11/5/13: 146 of 150 obstacles avoided with "
+        "it, 142 without (checkerboard background model; every pixel: 148 with, 145 without); "
+        "looming-bottle and the PULP collision decisions unchanged; the synthetic approach found as early or up to 4 frames earlier")
     min_obstacle_points: int = param(4, "obstacles need at least this many points",
                                      unit="points", lo=1, hi=1000)
     ttc_threat_s: float = param(
