@@ -224,6 +224,16 @@ class ProximityConfig:
         "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
         choices=("all", "coarse"),
     )
+    need_smallest_scale: bool = param(
+        True, "template: no match unless the smallest scale could be scored (its baseline "
+        "region, the largest, fits in the frame); otherwise only the larger scales are "
+        "compared and one of them wins by default. PULP-Himax test_15 frame 3, a frame-filling "
+        "window of a turning camera: 1.6 (TTC 0.5 s) -> no match; looming eval collision F1 "
+        "test_15 / test_2 at 5, 10, 20 fps: 0.769 -> 0.900, 0.726 -> 0.769, 0.726 -> 0.756 / "
+        "0.647, 0.564, 0.579 unchanged; simulator (proposed, 3 experiments x 5 runs, default "
+        "seed and seed 7) 47/50 obstacles avoided either way; bottle clip: first avoidance "
+        "at frame 36 either way",
+    )
     search_px: int = param(8, "search margin for the match at the template's scale",
                            unit="px", lo=0, hi=200)
     max_obstacles: int = param(6, "at most this many obstacles are matched per frame",
