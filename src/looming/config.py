@@ -195,6 +195,19 @@ class ProximityConfig:
                                  lo=1, hi=100000)
     min_pair_px: float = param(8.0, "tracks: ignore point pairs closer than this at the baseline",
                                unit="px", lo=1.0, hi=1000.0)
+    min_inliers: float = param(
+        0.0, "tracks: use a constellation scale only when at least this fraction of the "
+        "group's points follow one similarity transform within inlier_tol_px, else no "
+        "estimate (0 = off). 0.75: PULP-Himax F1 test_15 at 5, 10, 20 fps 0.900 -> 1.000, "
+        "0.769 -> 0.857, 0.756 unchanged, test_2 unchanged (0.6 changes nothing); simulator "
+        "47/50 either way, but there it rejects 22 of 34 constellation scales >= 1.1 (all 11 "
+        ">= 1.2: a close tree's group mixes depths and tracks err by more than 2 px), so it "
+        "is off",
+        unit="fraction", lo=0.0, hi=1.0,
+    )
+    inlier_tol_px: float = param(2.0, "tracks: a point follows the similarity when it lies "
+                                 "within this distance of it (min_inliers)", unit="px",
+                                 lo=0.1, hi=100.0)
     scale_min: float = param(1.1, "smallest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     scale_max: float = param(1.9, "largest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     n_scales: int = param(9, "number of scales from scale_min to scale_max (thesis: 9)",

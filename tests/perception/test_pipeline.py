@@ -6,8 +6,8 @@ from looming.config import Mode
 from looming.synthetic import ApproachScene
 
 
-def _run(scene, mode="proposed", grey=False):
-    pipe = Pipeline(mode=mode)
+def _run(scene, mode="proposed", grey=False, config=None):
+    pipe = Pipeline(config, mode=mode)
     results = []
     for img, t in scene.frames():
         results.append(pipe.process(img[:, :, 0] if grey else img, t))
@@ -28,6 +28,15 @@ def test_expanding_object_is_found_approaching_in_its_sector(cx, sector):
     # time to contact within 30% of the truth (Z / v)
     true_ttc = scene.distance_m(last.t_s) / scene.speed_mps
     assert ob.ttc_s == pytest.approx(true_ttc, rel=0.3)
+
+
+def test_the_similarity_check_keeps_a_real_approach():
+    cfg = Config()
+    cfg.proximity.min_inliers = 0.75
+    scene = ApproachScene(centre_x=0.5, z0_m=5.0)
+    results = _run(scene, config=cfg)
+    assert any(o.approaching for o in results[-1].obstacles)
+    assert results[-1].command in (Command.LEFT, Command.RIGHT)
 
 
 def test_object_on_the_flight_axis_makes_the_drone_turn():

@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from looming.config import ProximityConfig
-from looming.perception.proximity import Proximity, constellation_scale, refine, scales_of
+from looming.perception.proximity import (
+    Proximity,
+    constellation_scale,
+    refine,
+    scales_of,
+    similarity_fit,
+)
 from looming.synthetic import texture
 
 
@@ -117,3 +123,33 @@ def test_the_smallest_scale_check_keeps_real_growth(true_scale):
     prox.push(_zoom(base, true_scale, (160, 120)), 0.3)
     m = prox.process((110, 70, 100, 100))
     assert m.scale == pytest.approx(true_scale, abs=0.03) and m.score > 0.8
+
+
+def test_similarity_fit_finds_a_rigid_approach_and_all_its_points():
+    rng = np.random.default_rng(3)
+    then = rng.uniform(0, 120, (40, 2)).astype(np.float32)
+    a = np.radians(4.0)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    now = ((then - 60) @ rot.T * 1.25 + [70, 55] + rng.normal(0, 0.3, then.shape)).astype(np.float32)
+    scale, agree = similarity_fit(then, now, tol_px=2.0)
+    assert scale == pytest.approx(1.25, abs=0.01) and agree == 1.0
+
+
+def test_two_depth_layers_parting_look_like_growth_but_follow_no_similarity():
+    # a far cluster that stays and a near one that slides away from it (parallax, PULP test_15
+    # frame 10): the pairwise distances grow, but no one similarity moves both
+    rng = np.random.default_rng(4)
+    far = rng.uniform([0, 0], [40, 40], (20, 2))
+    near = rng.uniform([100, 0], [140, 40], (12, 2))
+    then = np.vstack([far, near]).astype(np.float32)
+    now = np.vstack([far, near + [30, 0]]).astype(np.float32)
+    assert constellation_scale(then, now, min_pair_px=8)[0] > 1.1
+    assert similarity_fit(then, now, tol_px=2.0)[1] < 0.75
+
+
+def test_mismatched_tracks_follow_no_similarity():
+    rng = np.random.default_rng(5)
+    then = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    now = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    assert similarity_fit(then, now, tol_px=2.0)[1] < 0.3
+    assert math.isnan(similarity_fit(then[:2], now[:2], tol_px=2.0)[0])

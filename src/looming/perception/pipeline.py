@@ -31,7 +31,12 @@ from looming.perception.depth import Depth
 from looming.perception.features import Features
 from looming.perception.foreground import Foreground, roi_rect
 from looming.perception.grouping import bbox_of, group_points
-from looming.perception.proximity import Proximity, TrackHistory, constellation_scale
+from looming.perception.proximity import (
+    Proximity,
+    TrackHistory,
+    constellation_scale,
+    similarity_fit,
+)
 from looming.perception.tracking import Tracking
 from looming.raster import paint_circles
 from looming.types import Cluster, FrameResult, Obstacle, Threat
@@ -266,6 +271,10 @@ class Pipeline:
                 _, ig, ib = np.intersect1d(ids[idx], ids_b, assume_unique=True,
                                            return_indices=True)
                 s_tr, n_pairs = constellation_scale(pts_b[ib], p[ig], pc.min_pair_px)
+                if (pc.min_inliers > 0 and n_pairs >= pc.min_track_pairs and np.isfinite(s_tr)
+                        and similarity_fit(pts_b[ib], p[ig], pc.inlier_tol_px)[1]
+                        < pc.min_inliers):
+                    s_tr, done = float("nan"), True  # not one object's motion: no estimate
                 if n_pairs >= pc.min_track_pairs and np.isfinite(s_tr):
                     scale, done = s_tr, True
                     ttc = (t_s - tb) / (s_tr - 1.0) if s_tr > 1.0 + 1e-6 else float("inf")

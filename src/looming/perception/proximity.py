@@ -266,3 +266,30 @@ class TrackHistory:
             return None
         target = t_s - self.horizon_s
         return min(older, key=lambda f: abs(f[0] - target))
+
+
+def similarity_fit(then: np.ndarray, now: np.ndarray, tol_px: float) -> tuple[float, float]:
+    """The one similarity (scale, rotation, translation) that most of a group's tracks follow.
+
+    An approaching rigid obstacle's image grows about one point, so its tracked points move by
+    one similarity; two depth layers merged into one group (parallax), the scene seen through a
+    turning wide-angle (distorting) lens and mismatched tracks do not. Fitted with RANSAC
+    (``cv2.estimateAffinePartial2D``, deterministic) and refined on the inliers.
+
+    Args:
+        then: ``(K, 2) float32`` positions at the baseline time, px.
+        now: ``(K, 2) float32`` the same points now, px.
+        tol_px: a point agrees when the fit maps it within this distance of where it is now.
+
+    Returns:
+        ``(scale, inlier_fraction)``; ``(nan, 0.0)`` for fewer than 3 points or no fit.
+    """
+    if then.shape[0] < 3:
+        return float("nan"), 0.0
+    m, inliers = cv2.estimateAffinePartial2D(
+        then.reshape(-1, 1, 2).astype(np.float32), now.reshape(-1, 1, 2).astype(np.float32),
+        method=cv2.RANSAC, ransacReprojThreshold=float(tol_px), maxIters=500, confidence=0.995,
+    )
+    if m is None or inliers is None:
+        return float("nan"), 0.0
+    return float(math.hypot(m[0, 0], m[1, 0])), float(inliers.mean())
