@@ -237,15 +237,17 @@ class ProximityConfig:
         "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
         choices=("all", "coarse"),
     )
-    need_smallest_scale: bool = param(
-        True, "template: no match unless the smallest scale could be scored (its baseline "
-        "region, the largest, fits in the frame); otherwise only the larger scales are "
-        "compared and one of them wins by default. PULP-Himax test_15 frame 3, a frame-filling "
-        "window of a turning camera: 1.6 (TTC 0.5 s) -> no match; looming eval collision F1 "
-        "test_15 / test_2 at 5, 10, 20 fps: 0.769 -> 0.900, 0.726 -> 0.769, 0.726 -> 0.756 / "
-        "0.647, 0.564, 0.579 unchanged; simulator (proposed, 3 experiments x 5 runs, default "
-        "seed and seed 7) 47/50 obstacles avoided either way; bottle clip: first avoidance "
-        "at frame 36 either way",
+    scale_check: str = param(
+        "peak", "template, when the smallest scale (1.0) cannot be scored because its baseline "
+        "region falls off the frame: off = use the best of the larger scales (they win by "
+        "default: PULP-Himax test_15 frame 3, a frame-filling window of a turning camera, got "
+        "1.6, TTC 0.5 s); peak = no match when the best is the smallest scale scored (it beat no "
+        "smaller one); unit = no match at all. looming eval collision F1 test_15 at 5, 10, 20 "
+        "fps: off 0.769, 0.726, 0.726; peak 0.900, 0.769, 0.744; unit 0.900, 0.769, 0.756; "
+        "test_2 0.647, 0.564, 0.579 in all three. Simulator (proposed, 3 experiments x 5 runs, "
+        "seeds default, 7, 3, 11): obstacles avoided off 97/100, peak 97/100, unit 96/100. "
+        "Bottle clip: first avoidance at frame 36 in all three",
+        choices=("off", "peak", "unit"),
     )
     search_px: int = param(8, "search margin for the match at the template's scale",
                            unit="px", lo=0, hi=200)

@@ -91,34 +91,45 @@ def test_refine_interpolates_between_samples():
     assert refine(scales, np.array([0.9, 0.5, 0.4]), 0) == 1.0
 
 
-def _slid(seed=7, dx_px=40):
-    """A smooth scene and the same scene slid sideways by ``dx_px`` (a turn, no approach)."""
-    base = cv2.resize(texture((60, 80), seed=seed, blob_px=16), (320, 240))
+def _slid(blob_px, dx_px):
+    """A scene and the same scene slid sideways by ``dx_px`` (a turn, no approach)."""
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=blob_px), (320, 240))
     m = np.float32([[1, 0, dx_px], [0, 1, 0]])
     return base, cv2.warpAffine(base, m, (320, 240), borderMode=cv2.BORDER_REFLECT)
 
 
-@pytest.mark.parametrize("dx_px", [24, 40])
-def test_a_frame_filling_window_that_slides_sideways_is_not_growth(dx_px):
+def _match_slid(check, blob_px, dx_px):
+    base, slid = _slid(blob_px, dx_px)
+    prox = Proximity(ProximityConfig(scale_check=check))
+    prox.push(base, 0.0)
+    prox.push(slid, 0.3)
     # the window fills the frame, so at scale 1.0 its baseline region (window + search margin,
     # displaced by the slide) falls off the frame; only the larger scales, whose regions are
-    # smaller, can be scored, and without the check one of them wins (PULP test_15 frame 3)
-    base, slid = _slid(dx_px=dx_px)
-    box, shift = (10, 10, 300, 220), (float(dx_px), 0.0)
-    old = Proximity(ProximityConfig(need_smallest_scale=False))
-    new = Proximity(ProximityConfig(need_smallest_scale=True))
-    for prox in (old, new):
-        prox.push(base, 0.0)
-        prox.push(slid, 0.3)
-    m_old = old.process(box, shift)
-    assert m_old.scale >= 1.1 and m_old.score >= 0.5  # what the check prevents
-    assert math.isnan(new.process(box, shift).scale)
+    # smaller, can be scored (PULP test_15 frame 3)
+    return prox.process((10, 10, 300, 220), (float(dx_px), 0.0))
 
 
+@pytest.mark.parametrize("blob_px,dx_px", [(8, 24), (8, 40), (16, 60)])
+def test_a_frame_filling_window_that_slides_sideways_is_not_growth(blob_px, dx_px):
+    m = _match_slid("off", blob_px, dx_px)
+    assert m.scale >= 1.1 and m.score >= 0.2  # without the check a larger scale wins
+    assert math.isnan(_match_slid("peak", blob_px, dx_px).scale)
+    assert math.isnan(_match_slid("unit", blob_px, dx_px).scale)
+
+
+@pytest.mark.parametrize("dx_px", [24, 40])
+def test_unit_check_also_rejects_a_smooth_slide_that_peaks_above_the_smallest_scored(dx_px):
+    # a smooth scene correlates almost as well at every scale, so the best can be one step above
+    # the smallest scored scale (which "peak" accepts); "unit" compares nothing without 1.0
+    assert _match_slid("off", 16, dx_px).scale > 1.1
+    assert math.isnan(_match_slid("unit", 16, dx_px).scale)
+
+
+@pytest.mark.parametrize("check", ["peak", "unit"])
 @pytest.mark.parametrize("true_scale", [1.0, 1.3])
-def test_the_smallest_scale_check_keeps_real_growth(true_scale):
+def test_the_scale_checks_keep_real_growth(check, true_scale):
     base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
-    prox = Proximity(ProximityConfig(need_smallest_scale=True))
+    prox = Proximity(ProximityConfig(scale_check=check))
     prox.push(base, 0.0)
     prox.push(_zoom(base, true_scale, (160, 120)), 0.3)
     m = prox.process((110, 70, 100, 100))

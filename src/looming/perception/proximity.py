@@ -8,10 +8,12 @@ says how much the obstacle grew; it is approaching when s >= ``s_theta`` with a 
 ``min_score``, and its time to contact is ``tau = dt / (s - 1)`` (Lee 1976, thesis ref. [48]), s
 refined between the sampled scales by a parabola through the best score and its neighbours.
 
-Growth is measured against no growth: when the smallest scale cannot be scored (its baseline
-region, the largest, falls off the frame, as it does for a window that fills the frame and moved
-sideways), only the larger scales are compared and one of them wins by default, so with
-``need_smallest_scale`` there is then no match.
+Growth is measured against smaller scales: when the smallest scale cannot be scored (its
+baseline region, the largest, falls off the frame, as it does for a window that fills the frame
+and moved sideways), only the larger scales, whose regions are smaller, are compared, and the
+smallest of them that can be scored tends to win by default. ``scale_check = "peak"`` then
+gives no match when the best scale is that smallest scored one (it beat no smaller scale);
+``"unit"`` gives no match whenever the smallest scale could not be scored.
 
 Why the baseline: at 1 m/s and 15 fps an obstacle 2 m away grows by about 3.5% a frame, so
 consecutive frames never reach the thesis's scales; a baseline of 0.3 s brings 2 m to about 1.18.
@@ -206,9 +208,10 @@ class Proximity(Stage):
         if found is None:
             return NO_MATCH
         best, scores = found
-        if cfg.need_smallest_scale and scores[0] <= -1.0:
-            # the smallest scale (1.0) fell off the frame: larger scales, which need a smaller
-            # baseline region, win by default: no growth was measured (module doc)
+        if cfg.scale_check != "off" and scores[0] <= -1.0 and (
+                cfg.scale_check == "unit" or best == int(np.argmax(scores > -1.0))):
+            # the smallest scale (1.0) fell off the frame, and the best one beat no smaller
+            # scale ("peak") or nothing was compared with no growth ("unit") (module doc)
             return NO_MATCH
         scale = refine(self.scales, scores, best)
         ttc = dt / (scale - 1.0) if scale > 1.0 + 1e-6 else math.inf
