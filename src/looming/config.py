@@ -238,15 +238,18 @@ class ProximityConfig:
         choices=("all", "coarse"),
     )
     scale_check: str = param(
-        "peak", "template, when the smallest scale (1.0) cannot be scored because its baseline "
+        "off", "template, when the smallest scale (1.0) cannot be scored because its baseline "
         "region falls off the frame: off = use the best of the larger scales (they win by "
         "default: PULP-Himax test_15 frame 3, a frame-filling window of a turning camera, got "
         "1.6, TTC 0.5 s); peak = no match when the best is the smallest scale scored (it beat no "
         "smaller one); unit = no match at all. looming eval collision F1 test_15 at 5, 10, 20 "
         "fps: off 0.769, 0.726, 0.726; peak 0.900, 0.769, 0.744; unit 0.900, 0.769, 0.756; "
-        "test_2 0.647, 0.564, 0.579 in all three. Simulator (proposed, 3 experiments x 5 runs, "
-        "seeds default, 7, 3, 11): obstacles avoided off 97/100, peak 97/100, unit 96/100. "
-        "Bottle clip: first avoidance at frame 36 in all three",
+        "test_2 0.647, 0.564, 0.579 in all three. But the same bias often gives a close "
+        "obstacle whose window touches the frame's edges its (real) growth: simulator "
+        "(proposed, 3 experiments x 5 runs, seeds default, 7, 3, 11) obstacles avoided off "
+        "100/100, peak 98/100 (two-cars seed 7 run 4 hits the first car after peak drops two "
+        "of its matches), so off is the default. Bottle clip: first avoidance at frame 36 in "
+        "all three",
         choices=("off", "peak", "unit"),
     )
     search_px: int = param(8, "search margin for the match at the template's scale",
