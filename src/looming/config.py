@@ -198,11 +198,12 @@ class ProximityConfig:
     min_inliers: float = param(
         0.0, "tracks: use a constellation scale only when at least this fraction of the "
         "group's points follow one similarity transform within inlier_tol_px, else no "
-        "estimate (0 = off). 0.75: PULP-Himax F1 test_15 at 5, 10, 20 fps 0.900 -> 1.000, "
-        "0.769 -> 0.857, 0.744 unchanged, test_2 unchanged (0.6 changes nothing); simulator "
-        "97/100 either way (seeds default, 7, 3, 11), but there it rejects 22 of 34 "
-        "constellation scales >= 1.1 (all 11 >= 1.2: a close tree's tracks err by more than "
-        "2 px), so it is off",
+        "estimate (0 = off). 0.75 with scale_check = peak: PULP-Himax F1 test_15 at 5, 10, "
+        "20 fps 0.900 -> 1.000, 0.769 -> 0.857, 0.744 unchanged, test_2 unchanged (0.6 changes "
+        "nothing); alone: 0.769 -> 0.841 at 5 fps, 10 and 20 fps unchanged, the clock's AUC "
+        "at 10 fps 0.951 -> 0.766. In the simulator it rejects 22 of 34 constellation scales "
+        ">= 1.1 (all 11 >= 1.2: a close tree's tracks err by more than 2 px), so it is off "
+        "(docs/eval.md)",
         unit="fraction", lo=0.0, hi=1.0,
     )
     inlier_tol_px: float = param(2.0, "tracks: a point follows the similarity when it lies "
