@@ -249,7 +249,7 @@ class ProximityConfig:
         "obstacle whose window touches the frame's edges its (real) growth: simulator "
         "(proposed, 3 experiments x 5 runs, seeds default, 7, 3, 11) obstacles avoided off "
         "100/100, peak 98/100 (two-cars seed 7 run 4 hits the first car after peak drops two "
-        "of its matches), so off is the default. Bottle clip: first avoidance at frame 36 in "
+        "of its matches), unit 99/100, so off is the default. Bottle clip: first avoidance at frame 36 in "
         "all three",
         choices=("off", "peak", "unit"),
     )
