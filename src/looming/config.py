@@ -197,6 +197,20 @@ class ProximityConfig:
                                  lo=1, hi=100000)
     min_pair_px: float = param(8.0, "tracks: ignore point pairs closer than this at the baseline",
                                unit="px", lo=1.0, hi=1000.0)
+    min_inliers: float = param(
+        0.0, "tracks: use a constellation scale only when at least this fraction of the "
+        "group's points follow one similarity transform within inlier_tol_px, else no "
+        "estimate (0 = off). 0.75 with scale_check = peak: PULP-Himax F1 test_15 at 5, 10, "
+        "20 fps 0.900 -> 1.000, 0.769 -> 0.857, 0.744 unchanged, test_2 unchanged (0.6 changes "
+        "nothing); alone: 0.769 -> 0.841 at 5 fps, 10 and 20 fps unchanged, the clock's AUC "
+        "at 10 fps 0.951 -> 0.766. In the simulator it rejects 22 of 34 constellation scales "
+        ">= 1.1 (all 11 >= 1.2: a close tree's tracks err by more than 2 px), so it is off "
+        "(docs/eval.md)",
+        unit="fraction", lo=0.0, hi=1.0,
+    )
+    inlier_tol_px: float = param(2.0, "tracks: a point follows the similarity when it lies "
+                                 "within this distance of it (min_inliers)", unit="px",
+                                 lo=0.1, hi=100.0)
     scale_min: float = param(1.1, "smallest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     scale_max: float = param(1.9, "largest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     n_scales: int = param(9, "number of scales from scale_min to scale_max (thesis: 9)",
@@ -225,6 +239,21 @@ class ProximityConfig:
         "matches, 60 -> 41 in the worst frame, the same commands on bikes, looming-bottle and "
         "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
         choices=("all", "coarse"),
+    )
+    scale_check: str = param(
+        "off", "template, when the smallest scale (1.0) cannot be scored because its baseline "
+        "region falls off the frame: off = use the best of the larger scales (they win by "
+        "default: PULP-Himax test_15 frame 3, a frame-filling window of a turning camera, got "
+        "1.6, TTC 0.5 s); peak = no match when the best is the smallest scale scored (it beat no "
+        "smaller one); unit = no match at all. looming eval collision F1 test_15 at 5, 10, 20 "
+        "fps: off 0.769, 0.726, 0.726; peak 0.900, 0.769, 0.744; unit 0.900, 0.769, 0.756; "
+        "test_2 0.647, 0.564, 0.579 in all three. But the same bias often gives a close "
+        "obstacle whose window touches the frame's edges its (real) growth: simulator "
+        "(proposed, 3 experiments x 5 runs, seeds default, 7, 3, 11) obstacles avoided off "
+        "100/100, peak 98/100 (two-cars seed 7 run 4 hits the first car after peak drops two "
+        "of its matches), unit 99/100, so off is the default. Bottle clip: first avoidance at frame 36 in "
+        "all three",
+        choices=("off", "peak", "unit"),
     )
     search_px: int = param(8, "search margin for the match at the template's scale",
                            unit="px", lo=0, hi=200)

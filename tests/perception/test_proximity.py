@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from looming.config import ProximityConfig
-from looming.perception.proximity import Proximity, constellation_scale, refine, scales_of
+from looming.perception.proximity import (
+    Proximity,
+    constellation_scale,
+    refine,
+    scales_of,
+    similarity_fit,
+)
 from looming.synthetic import texture
 
 
@@ -83,3 +89,78 @@ def test_refine_interpolates_between_samples():
     assert refine(scales, np.array([0.5, 0.9, 0.9]), 1) == pytest.approx(1.15)
     assert refine(scales, np.array([0.5, 0.9, 0.5]), 1) == pytest.approx(1.1)
     assert refine(scales, np.array([0.9, 0.5, 0.4]), 0) == 1.0
+
+
+def _slid(blob_px, dx_px):
+    """A scene and the same scene slid sideways by ``dx_px`` (a turn, no approach)."""
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=blob_px), (320, 240))
+    m = np.float32([[1, 0, dx_px], [0, 1, 0]])
+    return base, cv2.warpAffine(base, m, (320, 240), borderMode=cv2.BORDER_REFLECT)
+
+
+def _match_slid(check, blob_px, dx_px):
+    base, slid = _slid(blob_px, dx_px)
+    prox = Proximity(ProximityConfig(scale_check=check))
+    prox.push(base, 0.0)
+    prox.push(slid, 0.3)
+    # the window fills the frame, so at scale 1.0 its baseline region (window + search margin,
+    # displaced by the slide) falls off the frame; only the larger scales, whose regions are
+    # smaller, can be scored (PULP test_15 frame 3)
+    return prox.process((10, 10, 300, 220), (float(dx_px), 0.0))
+
+
+@pytest.mark.parametrize("blob_px,dx_px", [(8, 24), (8, 40), (16, 60)])
+def test_a_frame_filling_window_that_slides_sideways_is_not_growth(blob_px, dx_px):
+    m = _match_slid("off", blob_px, dx_px)
+    assert m.scale >= 1.1 and m.score >= 0.2  # without the check a larger scale wins
+    assert math.isnan(_match_slid("peak", blob_px, dx_px).scale)
+    assert math.isnan(_match_slid("unit", blob_px, dx_px).scale)
+
+
+@pytest.mark.parametrize("dx_px", [24, 40])
+def test_unit_check_also_rejects_a_smooth_slide_that_peaks_above_the_smallest_scored(dx_px):
+    # a smooth scene correlates almost as well at every scale, so the best can be one step above
+    # the smallest scored scale (which "peak" accepts); "unit" compares nothing without 1.0
+    assert _match_slid("off", 16, dx_px).scale > 1.1
+    assert math.isnan(_match_slid("unit", 16, dx_px).scale)
+
+
+@pytest.mark.parametrize("check", ["peak", "unit"])
+@pytest.mark.parametrize("true_scale", [1.0, 1.3])
+def test_the_scale_checks_keep_real_growth(check, true_scale):
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
+    prox = Proximity(ProximityConfig(scale_check=check))
+    prox.push(base, 0.0)
+    prox.push(_zoom(base, true_scale, (160, 120)), 0.3)
+    m = prox.process((110, 70, 100, 100))
+    assert m.scale == pytest.approx(true_scale, abs=0.03) and m.score > 0.8
+
+
+def test_similarity_fit_finds_a_rigid_approach_and_all_its_points():
+    rng = np.random.default_rng(3)
+    then = rng.uniform(0, 120, (40, 2)).astype(np.float32)
+    a = np.radians(4.0)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    now = ((then - 60) @ rot.T * 1.25 + [70, 55] + rng.normal(0, 0.3, then.shape)).astype(np.float32)
+    scale, agree = similarity_fit(then, now, tol_px=2.0)
+    assert scale == pytest.approx(1.25, abs=0.01) and agree == 1.0
+
+
+def test_two_depth_layers_parting_look_like_growth_but_follow_no_similarity():
+    # a far cluster that stays and a near one that slides away from it (parallax, PULP test_15
+    # frame 10): the pairwise distances grow, but no one similarity moves both
+    rng = np.random.default_rng(4)
+    far = rng.uniform([0, 0], [40, 40], (20, 2))
+    near = rng.uniform([100, 0], [140, 40], (12, 2))
+    then = np.vstack([far, near]).astype(np.float32)
+    now = np.vstack([far, near + [30, 0]]).astype(np.float32)
+    assert constellation_scale(then, now, min_pair_px=8)[0] > 1.1
+    assert similarity_fit(then, now, tol_px=2.0)[1] < 0.75
+
+
+def test_mismatched_tracks_follow_no_similarity():
+    rng = np.random.default_rng(5)
+    then = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    now = rng.uniform(0, 100, (30, 2)).astype(np.float32)
+    assert similarity_fit(then, now, tol_px=2.0)[1] < 0.3
+    assert math.isnan(similarity_fit(then[:2], now[:2], tol_px=2.0)[0])

@@ -8,6 +8,13 @@ says how much the obstacle grew; it is approaching when s >= ``s_theta`` with a 
 ``min_score``, and its time to contact is ``tau = dt / (s - 1)`` (Lee 1976, thesis ref. [48]), s
 refined between the sampled scales by a parabola through the best score and its neighbours.
 
+Growth is measured against smaller scales: when the smallest scale cannot be scored (its
+baseline region, the largest, falls off the frame, as it does for a window that fills the frame
+and moved sideways), only the larger scales, whose regions are smaller, are compared, and the
+smallest of them that can be scored tends to win by default. ``scale_check = "peak"`` then
+gives no match when the best scale is that smallest scored one (it beat no smaller scale);
+``"unit"`` gives no match whenever the smallest scale could not be scored.
+
 Why the baseline: at 1 m/s and 15 fps an obstacle 2 m away grows by about 3.5% a frame, so
 consecutive frames never reach the thesis's scales; a baseline of 0.3 s brings 2 m to about 1.18.
 """
@@ -201,6 +208,11 @@ class Proximity(Stage):
         if found is None:
             return NO_MATCH
         best, scores = found
+        if cfg.scale_check != "off" and scores[0] <= -1.0 and (
+                cfg.scale_check == "unit" or best == int(np.argmax(scores > -1.0))):
+            # the smallest scale (1.0) fell off the frame, and the best one beat no smaller
+            # scale ("peak") or nothing was compared with no growth ("unit") (module doc)
+            return NO_MATCH
         scale = refine(self.scales, scores, best)
         ttc = dt / (scale - 1.0) if scale > 1.0 + 1e-6 else math.inf
         return ScaleMatch(scale, float(scores[best]), dt, ttc)
@@ -257,3 +269,30 @@ class TrackHistory:
             return None
         target = t_s - self.horizon_s
         return min(older, key=lambda f: abs(f[0] - target))
+
+
+def similarity_fit(then: np.ndarray, now: np.ndarray, tol_px: float) -> tuple[float, float]:
+    """The one similarity (scale, rotation, translation) that most of a group's tracks follow.
+
+    An approaching rigid obstacle's image grows about one point, so its tracked points move by
+    one similarity; two depth layers merged into one group (parallax), the scene seen through a
+    turning wide-angle (distorting) lens and mismatched tracks do not. Fitted with RANSAC
+    (``cv2.estimateAffinePartial2D``, deterministic) and refined on the inliers.
+
+    Args:
+        then: ``(K, 2) float32`` positions at the baseline time, px.
+        now: ``(K, 2) float32`` the same points now, px.
+        tol_px: a point agrees when the fit maps it within this distance of where it is now.
+
+    Returns:
+        ``(scale, inlier_fraction)``; ``(nan, 0.0)`` for fewer than 3 points or no fit.
+    """
+    if then.shape[0] < 3:
+        return float("nan"), 0.0
+    m, inliers = cv2.estimateAffinePartial2D(
+        then.reshape(-1, 1, 2).astype(np.float32), now.reshape(-1, 1, 2).astype(np.float32),
+        method=cv2.RANSAC, ransacReprojThreshold=float(tol_px), maxIters=500, confidence=0.995,
+    )
+    if m is None or inliers is None:
+        return float("nan"), 0.0
+    return float(math.hypot(m[0, 0], m[1, 0])), float(inliers.mean())
