@@ -240,6 +240,11 @@ class ProximityConfig:
         "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
         choices=("all", "coarse"),
     )
+    crop_at_edges: bool = param(
+        False, "when a scale's baseline region runs off the frame, crop the template by the same "
+        "part and score the scale on what both frames show (off: such scales are scored only "
+        "when the clipped region still holds the whole template, so near the edges a larger "
+        "scale can win by default)")
     scale_check: str = param(
         "off", "template, when the smallest scale (1.0) cannot be scored because its baseline "
         "region falls off the frame: off = use the best of the larger scales (they win by "

@@ -164,3 +164,29 @@ def test_mismatched_tracks_follow_no_similarity():
     now = rng.uniform(0, 100, (30, 2)).astype(np.float32)
     assert similarity_fit(then, now, tol_px=2.0)[1] < 0.3
     assert math.isnan(similarity_fit(then[:2], now[:2], tol_px=2.0)[0])
+
+
+def _match_slid_cropped(blob_px, dx_px):
+    base, slid = _slid(blob_px, dx_px)
+    prox = Proximity(ProximityConfig(crop_at_edges=True))
+    prox.push(base, 0.0)
+    prox.push(slid, 0.3)
+    return prox.process((10, 10, 300, 220), (float(dx_px), 0.0))
+
+
+@pytest.mark.parametrize("blob_px,dx_px", [(8, 24), (8, 40), (16, 60), (16, 24)])
+def test_cropping_at_the_edges_scores_the_unit_scale_of_a_sideways_slide(blob_px, dx_px):
+    m = _match_slid_cropped(blob_px, dx_px)
+    assert m.scale == pytest.approx(1.0, abs=0.05)  # no growth: the scene only slid
+    assert m.score > 0.8
+
+
+@pytest.mark.parametrize("true_scale", [1.2, 1.4])
+def test_cropping_at_the_edges_keeps_the_growth_of_an_obstacle_at_the_edge(true_scale):
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
+    grown = _zoom(base, true_scale, (55, 120))  # an obstacle at the left edge grows
+    prox = Proximity(ProximityConfig(crop_at_edges=True))
+    prox.push(base, 0.0)
+    prox.push(grown, 0.3)
+    m = prox.process((0, 60, 110, 120))  # its window touches the left edge
+    assert m.scale == pytest.approx(true_scale, abs=0.05) and m.score > 0.9

@@ -60,9 +60,15 @@ def scales_of(cfg: ProximityConfig) -> np.ndarray:
     return s
 
 
+#: with ``crop_at_edges``, a scale is scored only when at least this fraction of the template's
+#: area keeps its counterpart inside the baseline frame.
+MIN_VISIBLE_FRACTION = 0.5
+
+
 def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, int],
                  prev_centre: tuple[float, float], scales: np.ndarray, search_px: int,
-                 max_side_px: int, coarse: bool = False) -> tuple[int, np.ndarray] | None:
+                 max_side_px: int, coarse: bool = False,
+                 crop_at_edges: bool = False) -> tuple[int, np.ndarray] | None:
     """Score each scale: the current window ``box`` against the baseline frame around
     ``prev_centre`` enlarged by the scale.
 
@@ -70,6 +76,12 @@ def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, i
     one (and of a better neighbour, until the best has both neighbours scored): the same best
     scale and refinement whenever the scores rise to one peak and fall, for about 6 of the 10
     matches. Scales not scored are left at -1.
+
+    With ``crop_at_edges``, when the baseline region of a scale runs off the frame, the template
+    is cropped by the same part, so the scale is scored on what both frames show. Without it
+    such a scale is scored only if the clipped region still holds the whole template: near the
+    frame's edges (a frame-filling window, a turn) the small scales then go unscored and a
+    larger one wins by default.
 
     Returns the index of the best scale and the ``(S,)`` scores, or ``None`` when the window
     falls off the frame.
@@ -101,18 +113,30 @@ def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, i
         half_h = (h / 2.0 + search_px / shrink) / s
         x0, x1 = int(round(pcx - half_w)), int(round(pcx + half_w))
         y0, y1 = int(round(pcy - half_h)), int(round(pcy + half_h))
+        f = s * shrink
+        t = templ
         if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
             # clip: a partly visible region is still matched on what is left
+            cut = (max(0, -x0), max(0, x1 - W), max(0, -y0), max(0, y1 - H))  # l, r, t, b
             x0, y0, x1, y1 = max(0, x0), max(0, y0), min(W, x1), min(H, y1)
+            if crop_at_edges:
+                # the same part of the template has no counterpart in the baseline frame
+                cl, cr, ct, cb = (int(np.ceil(c * f)) for c in cut)
+                vw, vh = tw - cl - cr, th - ct - cb
+                if vw < 8 or vh < 8 or vw * vh < MIN_VISIBLE_FRACTION * tw * th:
+                    return
+                t = templ[ct : th - cb, cl : tw - cr]
+                _, t_std = cv2.meanStdDev(t)
+                if float(t_std[0, 0]) < 1.0:
+                    return
         if x1 - x0 < 4 or y1 - y0 < 4:
             return
         region = prev[y0:y1, x0:x1]
-        f = s * shrink
         big = cv2.resize(region, (max(1, int(round((x1 - x0) * f))), max(1, int(round((y1 - y0) * f)))),
                          interpolation=cv2.INTER_LINEAR)
-        if big.shape[0] < th or big.shape[1] < tw:
+        if big.shape[0] < t.shape[0] or big.shape[1] < t.shape[1]:
             return
-        res = cv2.matchTemplate(big, templ, cv2.TM_CCOEFF_NORMED)
+        res = cv2.matchTemplate(big, t, cv2.TM_CCOEFF_NORMED)
         scores[i] = float(cv2.minMaxLoc(res)[1])
 
     if not coarse or n < 4:
@@ -204,7 +228,8 @@ class Proximity(Stage):
         win_cx, win_cy = x0 + mw / 2.0, y0 + mh / 2.0
         prev_centre = (win_cx - shift_px[0], win_cy - shift_px[1])
         found = match_scales(prev, curr, (x0, y0, mw, mh), prev_centre, self.scales,
-                             cfg.search_px, cfg.max_template_px, coarse=cfg.scale_search == "coarse")
+                             cfg.search_px, cfg.max_template_px, coarse=cfg.scale_search == "coarse",
+                             crop_at_edges=cfg.crop_at_edges)
         if found is None:
             return NO_MATCH
         best, scores = found
