@@ -244,7 +244,11 @@ class ProximityConfig:
         False, "when a scale's baseline region runs off the frame, crop the template by the same "
         "part and score the scale on what both frames show (off: such scales are scored only "
         "when the clipped region still holds the whole template, so near the edges a larger "
-        "scale can win by default)")
+        "scale can win by default). Off by default: PULP-Himax pooled F1 at 3/5/10/20 fps "
+        "0.847/0.742/0.687/0.691 -> 0.847/0.836/0.718/0.704 (test_15 better, test_2 unchanged), "
+        "but the simulator closed loop (proposed, 150 flights, seeds scenario/7/3/11/5/13) "
+        "146 -> 144 obstacles avoided; open-loop inputs, looming-bottle and the synthetic "
+        "approach identical")
     scale_check: str = param(
         "off", "template, when the smallest scale (1.0) cannot be scored because its baseline "
         "region falls off the frame: off = use the best of the larger scales (they win by "
