@@ -86,7 +86,8 @@ def test_small_frames_get_the_background_model_at_full_resolution(sampling):
 def test_model_width_zero_always_models_every_pixel():
     fg = Foreground(ForegroundConfig(model_sampling="checkerboard", model_width_px=0))
     assert fg.sampling_for(1280) == "all"
-    assert Foreground(ForegroundConfig(model_sampling="grid")).model_step(1280) == 2
+    assert Foreground(ForegroundConfig(model_sampling="grid")).sampling_for(1280) == "grid"
+    assert Foreground(ForegroundConfig(model_sampling="grid")).sampling_for(639) == "all"
 
 
 def _moving_square(n=12, shape=(360, 640), odd_width=False):

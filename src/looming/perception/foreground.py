@@ -138,10 +138,6 @@ class Foreground(Stage):
             return "all"
         return cfg.model_sampling if width_px >= 2 * cfg.model_width_px else "all"
 
-    def model_step(self, width_px: int) -> int:
-        """2 when the background model sees every other pixel of every other row, else 1."""
-        return 2 if self.sampling_for(width_px) == "grid" else 1
-
     def _apply(self, region: np.ndarray, sampling: str) -> np.ndarray:
         """The raw model mask of ``region`` at its full size, the model fed per ``sampling``.
 
