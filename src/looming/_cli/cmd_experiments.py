@@ -8,7 +8,7 @@ from pathlib import Path
 from looming._cli.common import add_config_options, config_from_args
 
 ORDER = 21
-HELP = "fly the thesis's three experiments under the four modes and tabulate them"
+HELP = "fly the thesis's three experiments (and the new worlds) under the four modes and tabulate them"
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -17,6 +17,13 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="output folder (default out/experiments)")
     p.add_argument("--seed", type=int, default=None, metavar="S",
                    help="randomisation seed (default: each scenario's own)")
+    p.add_argument("--suite", choices=("thesis", "worlds", "all"), default="thesis",
+                   help="thesis: the three experiments (default); worlds: the worlds real "
+                   "flights meet (docs/simulator.md); all: both")
+    p.add_argument("--modes", default=None, metavar="M,M",
+                   help="modes to fly, comma-separated (default: all four)")
+    p.add_argument("--seeds", default=None, metavar="S,S",
+                   help="fly --runs runs with each of these seeds ('d' = the scenario's own)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="parallel processes (default: 2, or 1 on a single core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -26,12 +33,22 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from looming.config import Mode
     from looming.errors import LoomingError
-    from looming.sim.experiments import markdown, run_experiments
+    from looming.sim.experiments import MODES, SUITES, markdown, run_experiments
 
     if args.runs < 1:
         raise LoomingError("--runs must be at least 1")
     cfg, _ = config_from_args(args)
+    modes = MODES if not args.modes else tuple(Mode.parse(m.strip())
+                                                for m in args.modes.split(","))
+    seeds = None
+    if args.seeds:
+        try:
+            seeds = tuple(None if s.strip() == "d" else int(s) for s in args.seeds.split(","))
+        except ValueError:
+            raise LoomingError(f"--seeds must be integers or 'd', comma-separated, got "
+                               f"{args.seeds!r}") from None
     bar = tqdm(total=None, desc="experiments", unit="run", disable=args.no_progress)
 
     def progress(done: int, total: int) -> None:
@@ -39,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     report = run_experiments(args.runs, Path(args.out), args.seed, cfg, args.workers,
-                             progress=progress)
+                             scenarios=SUITES[args.suite], modes=modes, progress=progress,
+                             seeds=seeds)
     bar.close()
     print(markdown(report), end="")
     print(f"written: {Path(args.out) / 'experiments.md'}, {Path(args.out) / 'experiments.json'}")

@@ -1,5 +1,6 @@
 """The camera model between the renderer and the pipeline: latency (frames delivered late),
-sensor noise, exposure changes and motion blur.
+sensor noise, exposure changes (a random walk, or an auto-exposure that steps), motion blur and
+the vibration of its mount.
 
 Defaults (``[camera]``) are like the AR.Drone 2.0 front camera as streamed to the thesis's laptop:
 640x360, about 15 fps, about 90 degrees.
@@ -35,6 +36,31 @@ class CameraModel:
         self._delay = latency_frames(spec)
         self._log_gain = 0.0
         self._noise: np.ndarray | None = None  # (K, H + M, W, 3) int16 bank, drawn from rng
+        self._ae_target: float | None = None  # mean grey the auto-exposure holds
+        self._ae_ev = 0.0  # its current correction, EV (stops)
+        self._frames = 0
+        # vibration: per axis (yaw, pitch, roll) a frequency near vibration_hz and a phase
+        # (drawn only when on: the other streams stay as they were)
+        on = spec.vibration_deg > 0
+        self._vib_hz = spec.vibration_hz * (rng.uniform(0.85, 1.15, 3) if on else np.ones(3))
+        self._vib_phase = rng.uniform(0, 2 * math.pi, 3) if on else np.zeros(3)
+
+    #: auto-exposure: correct when the metered mean is this many EV off the target ...
+    AE_DEADBAND_EV = 0.25
+    #: ... then step by ``auto_exposure_ev`` once every this many frames
+    AE_EVERY_FRAMES = 3
+
+    def shaken(self, pose: tuple[float, ...], t_s: float) -> tuple[float, ...]:
+        """``(x, y, z, yaw, pitch, roll)`` with the mount's vibration at ``t_s`` added: a
+        sinusoid of ``vibration_deg`` on pitch and roll (half of it on yaw), each axis at its
+        own frequency within 15 % of ``vibration_hz``."""
+        a = math.radians(self.spec.vibration_deg)
+        if a <= 0:
+            return pose
+        d = [a * w * math.sin(2 * math.pi * f * t_s + p)
+             for w, f, p in zip((0.5, 1.0, 1.0), self._vib_hz, self._vib_phase, strict=True)]
+        x, y, z, yaw, pitch, roll = pose
+        return (x, y, z, yaw + d[0], pitch + d[1], roll + d[2])
 
     NOISE_BANK = 6  # noise fields drawn per run; each frame takes one at a random row offset
     NOISE_MARGIN = 64  # rows
@@ -53,7 +79,7 @@ class CameraModel:
     @property
     def blur_samples(self) -> int:
         """Renders averaged per frame (1 = no motion blur)."""
-        return 1 if self.spec.motion_blur <= 0 else 3
+        return 1 if self.spec.motion_blur <= 0 else self.spec.blur_samples
 
     def exposure_offsets_s(self) -> list[float]:
         """Times before the frame time at which the blur renders are taken, s."""
@@ -63,9 +89,24 @@ class CameraModel:
         span = self.spec.motion_blur / self.spec.fps
         return [span * i / (n - 1) for i in range(n)]
 
+    def _auto_exposure(self, img: np.ndarray) -> float:
+        """The correction in EV for this frame: the camera meters the mean of the scene (before
+        its correction), holds the first frame's as its target, and when the corrected mean is
+        off by more than :attr:`AE_DEADBAND_EV` steps by ``auto_exposure_ev`` toward it, at
+        most once per :attr:`AE_EVERY_FRAMES` frames: the jumps of brightness real cameras
+        make when a dark car or the sky fills the view."""
+        metered = float(img[::8, ::8].mean()) + 1e-3
+        if self._ae_target is None:
+            self._ae_target = metered
+        if self._frames % self.AE_EVERY_FRAMES == 0:
+            off = math.log2(metered / self._ae_target) + self._ae_ev
+            if abs(off) > self.AE_DEADBAND_EV:
+                self._ae_ev -= math.copysign(self.spec.auto_exposure_ev, off)
+        return self._ae_ev
+
     def capture(self, images: list[np.ndarray], t_s: float) -> tuple[np.ndarray, float] | None:
         s = self.spec
-        if len(images) == 1 and s.exposure_std <= 0:
+        if len(images) == 1 and s.exposure_std <= 0 and s.auto_exposure_ev <= 0:
             img16 = images[0].astype(np.int16)
         else:
             img = images[0].astype(np.float32) if len(images) == 1 else np.mean(
@@ -74,10 +115,13 @@ class CameraModel:
                 self._log_gain = (0.9 * self._log_gain
                                   + s.exposure_std * float(self.rng.standard_normal()))
                 img *= math.exp(self._log_gain)
+            if s.auto_exposure_ev > 0:
+                img *= 2.0 ** self._auto_exposure(img)
             img16 = np.clip(img + 0.5, 0, 255).astype(np.int16)
         if s.noise_std > 0:
             img16 += self._noise_for(img16.shape)
         out = np.clip(img16, 0, 255).astype(np.uint8)
+        self._frames += 1
         self._queue.append((out, t_s))
         if len(self._queue) <= self._delay:
             return None

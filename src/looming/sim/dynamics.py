@@ -1,5 +1,6 @@
 """Velocity-tracking vehicle model: the body velocity follows the commanded one with a
-first-order lag (time constant ``tau_s``), with acceleration, speed and yaw-rate limits.
+first-order lag (time constant ``tau_s``), with acceleration, speed and yaw-rate limits, and the
+air's drag toward the wind (a mean wind plus gusts) as a disturbance the loop rejects.
 
 It takes the same :class:`~looming.types.Velocity` (body FLU) that real vehicles take. The physics
 rate is separate from the camera and control rates; :func:`check_rates` makes sure it divides.
@@ -60,6 +61,17 @@ class Dynamics:
         self.rng = rng or np.random.default_rng(0)
         self._wobble = [0.0, 0.0]  # pitch, roll, rad (Ornstein-Uhlenbeck)
         self._tilt = [0.0, 0.0]  # pitch, roll from the acceleration, rad
+        self._gust = [0.0, 0.0]  # world x, y, m/s (Ornstein-Uhlenbeck)
+
+    def wind(self) -> tuple[float, float]:
+        """The wind now (world x, y), m/s: ``wind_mps`` plus the gusts; advances the gusts."""
+        s = self.spec
+        if s.gust_mps > 0:
+            theta = self.dt_s / s.gust_tau_s
+            sigma = s.gust_mps * math.sqrt(2 * theta)
+            self._gust = [g * (1 - theta) + sigma * float(self.rng.standard_normal())
+                          for g in self._gust]
+        return (s.wind_mps[0] + self._gust[0], s.wind_mps[1] + self._gust[1])
 
     def set_command(self, velocity: Velocity) -> None:
         s = self.spec
@@ -79,6 +91,10 @@ class Dynamics:
         if a > s.max_accel_mps2:
             f = s.max_accel_mps2 / a
             ax, ay, az = ax * f, ay * f, az * f
+        if s.drag_per_s > 0 and (s.gust_mps > 0 or s.wind_mps != (0.0, 0.0)):
+            wx, wy = self.wind()  # the air drags the body toward its own velocity
+            st.vx += s.drag_per_s * (wx - st.vx) * dt
+            st.vy += s.drag_per_s * (wy - st.vy) * dt
         st.vx += ax * dt
         st.vy += ay * dt
         st.vz += az * dt

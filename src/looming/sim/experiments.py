@@ -1,5 +1,7 @@
 """The thesis's flight experiments (Section 5.3) in the simulator: three scenarios under the four
-modes, tabulated beside the thesis's Tables 5.5, 5.7 and 5.9 (runs, obstacles avoided).
+modes, tabulated beside the thesis's Tables 5.5, 5.7 and 5.9 (runs, obstacles avoided); and the
+worlds that real flights meet (:data:`WORLDS`), in one table of success rate, obstacles avoided,
+collisions, median detour and false avoidances (``suite = "all"``).
 
 Runs are independent, so they go to a process pool (each worker has its own Panda3D engine).
 """
@@ -18,6 +20,7 @@ from typing import Any
 
 from looming.config import Config, Mode, from_dict, to_dict
 from looming.sim import runner
+from looming.sim.metrics import flight_costs
 from looming.sim.plots import paths_png
 from looming.sim.scenario import load
 
@@ -28,6 +31,11 @@ EXPERIMENTS = (
     ("two-trees", "Experiment 2: two narrow obstacles", "Table 5.7"),
     ("two-cars", "Experiment 3: two wide obstacles", "Table 5.9"),
 )
+#: The worlds beyond the thesis's park (docs/simulator.md): what real flights meet.
+WORLDS = ("street", "crossing", "pulling-out", "wall-gap", "hedge", "pole", "white-wall",
+          "clutter", "gusty-trees")
+SUITES = {"thesis": tuple(e[0] for e in EXPERIMENTS), "worlds": WORLDS,
+          "all": tuple(e[0] for e in EXPERIMENTS) + WORLDS}
 MODES = (Mode.PROPOSED, Mode.NO_FOREGROUND, Mode.FLOW_ONLY, Mode.TEMPLATE_ONLY)
 
 #: The thesis's obstacles avoided in 5 runs (Tables 5.5, 5.7, 5.9).
@@ -53,19 +61,25 @@ def _fly(job: _Job) -> tuple[str, str, dict[str, Any]]:
 
     cv2.setNumThreads(1)
     sc = load(job.scenario)
-    res = runner.fly(sc, job.run, job.seed, job.mode, from_dict(job.config))
-    return job.scenario, job.mode, res.to_json()
+    res = runner.fly(sc, job.run, job.seed, job.mode, from_dict(job.config)).to_json()
+    res.update(flight_costs(sc, res, job.seed))
+    res["seed_arg"] = job.seed
+    return job.scenario, job.mode, res
 
 
 def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | None = None,
                     config: Config | None = None, workers: int | None = None,
                     scenarios: tuple[str, ...] | None = None, modes: tuple[Mode, ...] = MODES,
-                    progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                    progress: Callable[[int, int], None] | None = None,
+                    seeds: tuple[int | None, ...] | None = None) -> dict[str, Any]:
     """Fly every experiment under every mode; write ``experiments.json``/``.md`` and path plots
-    to ``out`` when given. ``progress(done, total)`` is called after each run."""
+    to ``out`` when given. ``progress(done, total)`` is called after each run. ``seeds`` flies
+    ``runs`` runs with each seed (``None``: the scenario's own); default ``(seed,)``."""
     cfg = to_dict(config or Config())
     names = scenarios or tuple(e[0] for e in EXPERIMENTS)
-    jobs = [_Job(s, m.value, k, seed, cfg) for s in names for m in modes for k in range(runs)]
+    seed_list = seeds if seeds else (seed,)
+    jobs = [_Job(s, m.value, k, sd, cfg) for s in names for m in modes for sd in seed_list
+            for k in range(runs)]
     workers = workers or min(2, os.cpu_count() or 1)
     results: dict[str, dict[str, list[dict[str, Any]]]] = {
         s: {m.value: [] for m in modes} for s in names}
@@ -99,6 +113,7 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
                 "timeouts": sum(r["end"] == "timeout" for r in rs),
                 "thesis_runs": THESIS_RUNS, "thesis_obstacles_avoided": THESIS[s][m.value]
                 if s in THESIS else None,
+                **_costs(rs),
             })
     report = {"runs_per_cell": runs, "seed": seed, "wall_time_s": round(wall, 1),
               "workers": workers, "table": table, "results": results}
@@ -107,11 +122,53 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
     return report
 
 
+def _costs(rs: list[dict[str, Any]]) -> dict[str, Any]:
+    n = len(rs)
+    dist = sum(r.get("distance_m", 0.0) for r in rs)
+    false = sum(r.get("false_avoidances", 0) for r in rs)
+    detours = sorted(r.get("detour_m", 0.0) for r in rs)
+    mid = (detours[(n - 1) // 2] + detours[n // 2]) / 2 if n else 0.0
+    return {"success_rate": round(sum(r["success"] for r in rs) / n, 4) if n else 0.0,
+            "median_detour_m": round(mid, 2), "avoidances": sum(r.get("avoidances", 0) for r in rs),
+            "false_avoidances": false, "distance_m": round(dist, 1),
+            "false_per_100m": round(100.0 * false / dist, 2) if dist > 0 else 0.0}
+
+
+def table_markdown(report: dict[str, Any]) -> str:
+    """One table of every scenario and mode: success rate, obstacles avoided, collisions,
+    timeouts, median detour and false avoidances (per 100 m flown)."""
+    lines = ["| Scenario | Mode | Flights | Reached goal | Obstacles avoided | Collisions | "
+             "Timeouts | Median detour (m) | False avoidances | per 100 m |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for row in report["table"]:
+        lines.append(
+            f"| {row['experiment']} | {row['mode']} | {row['runs']} | "
+            f"{100 * row['success_rate']:.0f} % | {row['obstacles_avoided']}/{row['obstacles_total']}"
+            f" | {row['collisions']} | {row['timeouts']} | {row['median_detour_m']:.2f} | "
+            f"{row['false_avoidances']} | {row['false_per_100m']:.1f} |")
+    by_mode: dict[str, list[dict[str, Any]]] = {}
+    for row in report["table"]:
+        if row["experiment"] in WORLDS:
+            by_mode.setdefault(row["mode"], []).append(row)
+    for m, rows in by_mode.items():
+        n = sum(r["runs"] for r in rows)
+        ok = sum(round(r["success_rate"] * r["runs"]) for r in rows)
+        lines.append(f"| **all new worlds** | {m} | {n} | {100 * ok / max(1, n):.0f} % | "
+                     f"{sum(r['obstacles_avoided'] for r in rows)}/"
+                     f"{sum(r['obstacles_total'] for r in rows)} | "
+                     f"{sum(r['collisions'] for r in rows)} | {sum(r['timeouts'] for r in rows)}"
+                     " | | "
+                     f"{sum(r['false_avoidances'] for r in rows)} | |")
+    return "\n".join(lines) + "\n"
+
+
 def markdown(report: dict[str, Any]) -> str:
-    """The tables in the thesis's form, with the thesis's numbers beside ours."""
+    """The tables in the thesis's form, with the thesis's numbers beside ours, then the table of
+    every scenario (:func:`table_markdown`)."""
     lines = ["# Flight experiments in the simulator (thesis Section 5.3)", ""]
     titles = {e[0]: (e[1], e[2]) for e in EXPERIMENTS}
-    names = list(dict.fromkeys(row["experiment"] for row in report["table"]))
+    names = [s for s in dict.fromkeys(row["experiment"] for row in report["table"])
+             if s in titles]
     for s in names:
         title, ref = titles.get(s, (s, ""))
         lines += [f"## {title} (`{s}`, thesis {ref})", "",
@@ -125,6 +182,7 @@ def markdown(report: dict[str, Any]) -> str:
                          f"{row['obstacles_total']} | {row['successes']} | {row['thesis_runs']} | "
                          f"{'' if th is None else th} |")
         lines += ["", f"![paths](paths_{s}.png)", ""]
+    lines += ["# Every scenario", "", table_markdown(report)]
     lines.append(f"Wall time: {report['wall_time_s']} s with {report['workers']} worker(s).")
     return "\n".join(lines) + "\n"
 

@@ -22,7 +22,7 @@ def _draw_obstacle(ax: Any, ob: dict[str, Any], alpha: float) -> None:
     body = Body.of(spec)
     # plotted with y to the left: horizontal axis -y, vertical axis x (the flight goes up)
     patch: Circle | Polygon
-    if body.kind == "tree":
+    if body.radius_m > 0:
         patch = Circle((-body.centre[1], body.centre[0]), body.radius_m, color="saddlebrown",
                        alpha=alpha)
     else:
@@ -56,7 +56,7 @@ def paths_png(path: str | Path, scenario: Scenario, runs: list[dict[str, Any]],
     ax.set_xlabel("y (m, right of the start to the right)")
     ax.set_ylabel("x (m, forward)")
     all_y = [-p[2] for r in runs for p in r["path"]] + [-3.0, 3.0]
-    ax.set_xlim(min(all_y) - 1.0, max(all_y) + 1.0)
+    ax.set_xlim(max(-12.0, min(all_y) - 1.0), min(12.0, max(all_y) + 1.0))
     ax.set_ylim(d.start[0] - 1.0, d.goal_x_m + 1.0)
     ax.set_title(title or scenario.name, fontsize=10)
     ax.legend(fontsize=7, loc="lower right")

@@ -7,14 +7,17 @@ heading. :meth:`Renderer.render` returns ``(H, W, 3) uint8`` **BGR** frames.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 
+import cv2
 import numpy as np
 
 from looming.errors import require
 from looming.sim import textures
 from looming.sim.scenario import CameraSpec, ObstacleSpec, SceneSpec
+from looming.sim.world import Body
 
 log = logging.getLogger(__name__)
 
@@ -122,14 +125,17 @@ def sphere(radius: float, rings: int = 8, segments: int = 16, squash: float = 1.
     return m
 
 
-def box(lx: float, wy: float, z0: float, z1: float, uv_per_m: float | None = None) -> _Mesh:
+def box(lx: float, wy: float, z0: float, z1: float, uv_per_m: float | None = None,
+        v_per_m: float | None = None) -> _Mesh:
     """A box centred on the origin in x/y (scenario axes: ``lx`` along x, ``wy`` along y),
-    from height ``z0`` to ``z1``. Each face gets the texture once (``uv_per_m`` None) or tiled."""
+    from height ``z0`` to ``z1``. Each face gets the texture once (``uv_per_m`` None) or tiled
+    (``v_per_m``: another tiling upward)."""
     m = _Mesh()
     hx, hy = lx / 2, wy / 2
 
     def uv(w: float, h: float) -> list[tuple[float, float]]:
-        su, sv = (1.0, 1.0) if uv_per_m is None else (w * uv_per_m, h * uv_per_m)
+        su, sv = (1.0, 1.0) if uv_per_m is None else (
+            w * uv_per_m, h * (uv_per_m if v_per_m is None else v_per_m))
         return [(0, 0), (su, 0), (su, sv), (0, sv)]
     h = z1 - z0
     # faces in scenario axes, converted with _p; counter-clockwise seen from outside
@@ -145,6 +151,11 @@ def box(lx: float, wy: float, z0: float, z1: float, uv_per_m: float | None = Non
     top = [_p(-hx, -hy, z1), _p(hx, -hy, z1), _p(hx, hy, z1), _p(-hx, hy, z1)]
     m.quad(top, (0, 0, 1), uv(2 * hx, 2 * hy))
     return m
+
+
+def _ccw(tri: list[np.ndarray]) -> bool:
+    (ax, ay), (bx, by), (cx, cy) = tri
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) > 0
 
 
 class Renderer:
@@ -220,8 +231,9 @@ class Renderer:
         return self._tex_cache[key]
 
     def _add(self, mesh: _Mesh, texture: str, at: tuple[float, float, float] = (0, 0, 0),
-             heading_deg: float = 0.0, seed_offset: int = 0, lit: bool = True):  # type: ignore[no-untyped-def]
-        np_ = self.root.attachNewNode(mesh.node(texture))
+             heading_deg: float = 0.0, seed_offset: int = 0, lit: bool = True,
+             parent=None):  # type: ignore[no-untyped-def]
+        np_ = (self.root if parent is None else parent).attachNewNode(mesh.node(texture))
         np_.setPos(*_p(*at))
         np_.setH(heading_deg)
         np_.setTexture(self._texture(texture, seed_offset))
@@ -250,7 +262,9 @@ class Renderer:
         g.quad([(-half, -half, 0), (half, -half, 0), (half, half, 0), (-half, half, 0)],
                (0, 0, 1), [(0, 0), (2 * half / tile, 0), (2 * half / tile, 2 * half / tile),
                            (0, 2 * half / tile)])
-        self._add(g, scene.ground)
+        ground = self._add(g, scene.ground)
+        if scene.shadows or scene.road_width_m > 0:  # drawn first, the overlays over it
+            ground.setBin("background", 0)
         # backdrop panorama and scattered far trees
         self._add(cylinder(90.0, -1.0, 40.0, 48, u_repeat=3.0, v_per_m=1 / 41.0, inward=True),
                   "backdrop", lit=False)
@@ -261,48 +275,163 @@ class Renderer:
             x, y = 6.0 + dist * math.cos(ang), dist * math.sin(ang)
             self._tree(x, y, rng.uniform(0.15, 0.35), rng.uniform(5, 9), f"bark-{'dark' if i % 2 else 'light'}"
                        if i % 3 else "bark", seed_offset=100 + i, canopy_m=rng.uniform(1.5, 3.0))
+        if scene.road_width_m > 0:
+            self._road(scene)
+        self._moving: list[tuple[ObstacleSpec, object]] = []
         for i, ob in enumerate(obstacles):
-            x, y = ob.position
-            if ob.kind == "tree":
-                self._tree(x, y, ob.radius_m, ob.height_m, ob.texture or "bark", seed_offset=i,
-                           canopy_m=max(1.2, 6 * ob.radius_m))
-            elif ob.kind == "car":
-                self._car(ob, i)
+            # a moving obstacle's meshes hang from a node that moves; a still one's are placed
+            # in the scene directly (as they always were: the same pixels)
+            if ob.moving:
+                holder = self.root.attachNewNode(ob.name or f"obstacle {i}")
+                holder.setPos(*_p(ob.position[0], ob.position[1], 0.0))
+                self._moving.append((ob, holder))
+                origin = (0.0, 0.0)
             else:
-                lx, wy, h = ob.size_m
-                tex = ob.texture or ("brick" if ob.kind == "wall" else "crate")
-                self._add(box(lx, wy, 0.0, h, uv_per_m=1.0), tex, (x, y, 0), ob.yaw_deg, i)
+                holder, origin = self.root, ob.position
+            self._obstacle(ob, i, holder, origin)
+            if scene.shadows:
+                self._shadow(ob, holder, origin, light_az_deg, scene.light_elevation_deg, i)
+
+    def _obstacle(self, ob: ObstacleSpec, i: int, at,  # type: ignore[no-untyped-def]
+                  origin: tuple[float, float]) -> None:
+        """One obstacle's meshes under the node ``at``, its footprint centred on ``origin``."""
+        o = (origin[0], origin[1], 0.0)
+        if ob.kind == "tree":
+            self._tree(origin[0], origin[1], ob.radius_m, ob.height_m, ob.texture or "bark", seed_offset=i,
+                       canopy_m=max(1.2, 6 * ob.radius_m), parent=at)
+        elif ob.kind in ("pole", "sign"):
+            r, h = ob.radius_m, ob.height_m
+            self._add(cylinder(r, 0.0, h, 12, u_repeat=1.0, v_per_m=0.5), ob.texture or "metal",
+                      o, 0.0, i, parent=at)
+            if ob.kind == "sign":  # a 0.6 m plate at the top, its face toward -x
+                side = 0.6
+                self._add(box(0.04, side, h - side, h), "sign", (o[0] - r - 0.03, o[1], 0.0),
+                          0.0, i, parent=at)
+        elif ob.kind == "person":
+            r, h = ob.radius_m, ob.height_m
+            self._add(cylinder(r, 0.0, 0.86 * h, 14, u_repeat=1.0, v_per_m=1 / (0.86 * h)),
+                      ob.texture or "clothes", o, 0.0, i, parent=at)
+            self._add(sphere(0.07 * h, 6, 10), "clothes", (o[0], o[1], 0.93 * h), 0.0, i,
+                      parent=at)
+        elif ob.kind == "car":
+            self._car(ob, i, at, origin)
+        else:
+            lx, wy, h = ob.size_m
+            tex = ob.texture or {"wall": "brick", "building": "facade", "hedge": "hedge"}.get(
+                ob.kind, "crate")
+            if tex.startswith("facade"):  # a storey of 3 m, a window every 2 m
+                mesh = box(lx, wy, 0.0, h, uv_per_m=0.5, v_per_m=1 / 3.0)
+            else:
+                mesh = box(lx, wy, 0.0, h, uv_per_m=1.0)
+            self._add(mesh, tex, o, ob.yaw_deg, i, parent=at)
+
+    def _road(self, scene: SceneSpec) -> None:
+        """An asphalt strip along x centred on y = 0, with edge lines and a dashed centre line."""
+        w = scene.road_width_m
+        x0, x1 = -30.0, 80.0  # inside the backdrop (90 m)
+        m = _Mesh()
+        m.quad([_p(x0, w / 2, 0.004), _p(x0, -w / 2, 0.004), _p(x1, -w / 2, 0.004),
+                _p(x1, w / 2, 0.004)], (0, 0, 1),
+               [(0, w / 3), (0, 0), ((x1 - x0) / 3, 0), ((x1 - x0) / 3, w / 3)])
+        self._overlay(self._add(m, "asphalt", seed_offset=50), 0)
+        if not scene.road_markings:
+            return
+        lines = _Mesh()
+        z, half = 0.008, 0.06
+
+        def strip(xa: float, xb: float, yc: float) -> None:
+            lines.quad([_p(xa, yc + half, z), _p(xa, yc - half, z), _p(xb, yc - half, z),
+                        _p(xb, yc + half, z)], (0, 0, 1), [(0, 0), (1, 0), (1, 1), (0, 1)])
+        for yc in (w / 2 - 0.3, -w / 2 + 0.3):
+            strip(x0, x1, yc)
+        for xa in np.arange(x0, x1, 9.0):
+            strip(float(xa), float(xa) + 3.0, 0.0)
+        self._overlay(self._add(lines, "marking"), 1)
+
+    def _overlay(self, node, order: int) -> None:  # type: ignore[no-untyped-def]
+        """Draw ``node`` (flat on the ground) after the ground, before everything standing on
+        it, without depth test: a 16-bit depth buffer cannot tell millimetres apart at 10 m."""
+        core = self.core
+        mgr = core.CullBinManager.getGlobalPtr()
+        if mgr.findBin("ground-overlay") < 0:
+            mgr.addBin("ground-overlay", core.CullBinEnums.BT_fixed, 15)
+        node.setBin("ground-overlay", order)
+        node.setDepthTest(False)
+        node.setDepthWrite(False)
+
+    def _shadow(self, ob: ObstacleSpec, at, origin: tuple[float, float],  # type: ignore[no-untyped-def]
+                az_deg: float, el_deg: float, i: int) -> None:
+        """A cast shadow on the ground: the footprint swept away from the sun by its height
+        (the software renderer has no shadow maps), half-transparent black."""
+        core = self.core
+        body = Body.of(dataclasses.replace(ob, position=origin))
+        az, el = math.radians(az_deg), math.radians(max(5.0, el_deg))
+        reach = 1.0 / math.tan(el)
+        away = np.array([-math.cos(az), -math.sin(az)]) * reach
+        if body.radius_m > 0:
+            k = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+            foot = np.stack([body.radius_m * np.cos(k), body.radius_m * np.sin(k)], 1) + origin
+        else:
+            foot = body.corners()
+        tops = [(foot, min(ob.height_m if body.radius_m > 0 else ob.size_m[2], 12.0))]
+        if ob.kind == "tree":  # the canopy's shadow: a disc around its centre's projection
+            c = max(1.2, 6 * ob.radius_m)
+            k = np.linspace(0, 2 * math.pi, 20, endpoint=False)
+            disc = np.stack([c * np.cos(k), 0.8 * c * np.sin(k)], 1) + origin
+            tops.append((disc, ob.height_m + 0.5 * c))
+        for n, (pts, h) in enumerate(tops):
+            swept = np.concatenate([pts, pts + away * h]) if n == 0 else pts + away * h
+            hull = cv2.convexHull(swept.astype(np.float32))[:, 0, :]
+            m = _Mesh()
+            z = 0.012 + 0.0005 * (i % 10)
+            for a in range(1, len(hull) - 1):
+                tri = [hull[0], hull[a], hull[a + 1]]
+                i0 = len(m.v)
+                for px, py in tri:
+                    m.v.append((*_p(float(px), float(py), z), 0.0, 0.0, 1.0, 0.0, 0.0))
+                m.tris.append((i0, i0 + 1, i0 + 2) if _ccw(tri) else (i0, i0 + 2, i0 + 1))
+            node = self._add(m, "shadow", lit=False, parent=at)
+            node.setTransparency(core.TransparencyAttrib.M_alpha)
+            node.setColorScale(1, 1, 1, 0.42)
+            self._overlay(node, 2)
 
     def _tree(self, x: float, y: float, radius: float, height: float, texture: str,
-              seed_offset: int, canopy_m: float) -> None:
+              seed_offset: int, canopy_m: float, parent=None) -> None:  # type: ignore[no-untyped-def]
         circumference = 2 * math.pi * radius
         self._add(cylinder(radius, 0.0, height, 20, u_repeat=max(1.0, round(circumference / 0.8)),
-                           v_per_m=0.6), texture, (x, y, 0), 0.0, seed_offset)
+                           v_per_m=0.6), texture, (x, y, 0), 0.0, seed_offset, parent=parent)
         self._add(sphere(canopy_m, squash=0.8), "canopy", (x, y, height + 0.5 * canopy_m), 0.0,
-                  seed_offset)
+                  seed_offset, parent=parent)
 
-    def _car(self, ob: ObstacleSpec, i: int) -> None:
-        x, y = ob.position
+    def _car(self, ob: ObstacleSpec, i: int, at,  # type: ignore[no-untyped-def]
+             origin: tuple[float, float]) -> None:
+        x, y = origin
         lx, wy, h = ob.size_m
         paint_name = ob.texture or f"paint-{('red', 'blue', 'white', 'grey', 'green')[i % 5]}"
         wheel_r = min(0.33, 0.22 * h)
         body_top = 0.6 * h
-        self._add(box(lx, wy, wheel_r * 0.8, body_top), paint_name, (x, y, 0), ob.yaw_deg, i)
-        cab = self._add(box(0.55 * lx, 0.9 * wy, body_top, h), "glass", (x, y, 0), ob.yaw_deg, i)
+        self._add(box(lx, wy, wheel_r * 0.8, body_top), paint_name, (x, y, 0), ob.yaw_deg, i,
+                  parent=at)
+        cab = self._add(box(0.55 * lx, 0.9 * wy, body_top, h), "glass", (x, y, 0), ob.yaw_deg, i,
+                        parent=at)
         cab.setPos(cab, *_p(-0.08 * lx, 0, 0))
         for sx in (-0.32, 0.32):
             for sy in (-0.5, 0.5):
                 wm = cylinder(wheel_r, -0.11, 0.11, 14, u_repeat=2.0, v_per_m=1.0)
-                w = self._add(wm, "tyre", (x, y, 0), ob.yaw_deg, i)
+                w = self._add(wm, "tyre", (x, y, 0), ob.yaw_deg, i, parent=at)
                 w.setPos(w, *_p(sx * lx, sy * (wy - 0.1), wheel_r))
                 w.setR(w, 90)  # axle along the car's width
 
     # -- frames -----------------------------------------------------------------------------
 
     def render(self, x: float, y: float, z: float, yaw_rad: float, pitch_rad: float = 0.0,
-               roll_rad: float = 0.0) -> np.ndarray:
+               roll_rad: float = 0.0, t_s: float = 0.0) -> np.ndarray:
         """The camera's view from ``(x, y, z)`` m with yaw ``yaw_rad`` (and the body's pitch,
-        nose up, and roll, left side up): ``(H, W, 3) uint8`` BGR."""
+        nose up, and roll, left side up) ``t_s`` into the flight (moving obstacles):
+        ``(H, W, 3) uint8`` BGR."""
+        for ob, holder in self._moving:
+            px, py = ob.position_at(t_s)
+            holder.setPos(*_p(px, py, 0.0))  # type: ignore[attr-defined]
         self.cam.setPos(*_p(x, y, z))
         self.cam.setHpr(math.degrees(yaw_rad), self.camera_spec.pitch_deg
                         + math.degrees(pitch_rad), math.degrees(roll_rad))
@@ -311,6 +440,11 @@ class Renderer:
         h, w = self.tex.getYSize(), self.tex.getXSize()
         img = np.frombuffer(memoryview(data), np.uint8).reshape(h, w, 3)
         return np.ascontiguousarray(img[::-1])
+
+    def render_pose(self, pose: tuple[float, ...], t_s: float) -> np.ndarray:
+        """:meth:`render` from ``(x, y, z, yaw, pitch, roll)`` at ``t_s``."""
+        x, y, z, yaw, pitch, roll = pose
+        return self.render(x, y, z, yaw, pitch, roll, t_s=t_s)
 
     def close(self) -> None:
         if self.buffer is not None:

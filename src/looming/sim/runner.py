@@ -32,7 +32,7 @@ Script = Callable[[np.ndarray, float], Velocity]
 
 @dataclass
 class RunResult:
-    """One flight. ``path`` rows are ``[t_s, x_m, y_m]`` per camera frame; ``commands`` rows are
+    """One flight. ``path`` rows are ``[t_s, x_m, y_m, yaw_rad]`` per camera frame; ``commands`` rows are
     ``[t_s, command]`` per processed frame."""
 
     run: int
@@ -93,10 +93,11 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         max_steps = int(math.ceil(d.max_time_s * d.physics_hz))
         while step <= max_steps:
             if step % steps_per_frame == 0:
-                images = [renderer.render(*_pose_at(history, t - dt_back))
+                images = [renderer.render_pose(camera.shaken(_pose_at(history, t - dt_back),
+                                                             t - dt_back), t - dt_back)
                           for dt_back in camera.exposure_offsets_s()]
                 delivered = camera.capture(images, t)
-                path.append([round(t, 4), round(st.x, 4), round(st.y, 4)])
+                path.append([round(t, 4), round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
                 if delivered is not None:
                     image, t_cap = delivered
                     result = None
@@ -118,7 +119,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             history.append((t, st.x, st.y, st.z, st.yaw, st.pitch, st.roll))
             if len(history) > 4 * steps_per_frame:
                 history.pop(0)
-            hit = world.step(st.x, st.y, st.z)
+            hit = world.step(st.x, st.y, st.z, t)
             if hit is not None:
                 end = "collision"
                 break
@@ -127,7 +128,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
                 break
     finally:
         renderer.close()
-    path.append([round(t, 4), round(st.x, 4), round(st.y, 4)])
+    path.append([round(t, 4), round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
     passed = [p and (hit != b.name) for p, b in zip(world.passed, world.bodies, strict=True)]
     return RunResult(
         run=run_index, seed=list(setup.seed), success=end == "goal", end=end, collided_with=hit,

@@ -28,7 +28,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-OBSTACLE_KINDS = ("tree", "car", "box", "wall")
+OBSTACLE_KINDS = ("tree", "car", "box", "wall", "building", "hedge", "pole", "sign", "person")
+#: kinds whose footprint is a vertical cylinder (``radius_m``, ``height_m``); the rest are boxes
+ROUND_KINDS = ("tree", "pole", "sign", "person")
+MAX_OBSTACLES = 200
+MAX_PATH_POINTS = 50
 TEXTURE_VARIANTS = 8
 
 
@@ -54,6 +58,10 @@ class DroneSpec:
     wobble_deg: float = 1.0
     wobble_tau_s: float = 0.4
     attitude_tau_s: float = 0.15
+    wind_mps: tuple[float, float] = (0.0, 0.0)
+    gust_mps: float = 0.0
+    gust_tau_s: float = 2.0
+    drag_per_s: float = 0.4
 
 
 @dataclass(frozen=True)
@@ -68,13 +76,19 @@ class CameraSpec:
     noise_std: float = 2.0
     pitch_deg: float = 0.0
     motion_blur: float = 0.0
+    blur_samples: int = 3
     exposure_std: float = 0.0
+    auto_exposure_ev: float = 0.0
+    vibration_deg: float = 0.0
+    vibration_hz: float = 0.0
 
 
 @dataclass(frozen=True)
 class ObstacleSpec:
-    """One obstacle (``[[obstacles]]``). Trees use ``radius_m``/``height_m``; the others
-    ``size_m`` = [length along x at yaw 0, width, height] and ``yaw_deg``."""
+    """One obstacle (``[[obstacles]]``). Trees, poles, signs and people use
+    ``radius_m``/``height_m``; the others ``size_m`` = [length along x at yaw 0, width, height]
+    and ``yaw_deg``. A moving obstacle goes from ``position`` through the ``path`` points at
+    ``speed_mps``, starting at ``start_s`` into the flight, and stops at the last one."""
 
     kind: str
     position: tuple[float, float]
@@ -84,6 +98,28 @@ class ObstacleSpec:
     yaw_deg: float = 0.0
     texture: str = ""
     name: str = ""
+    path: tuple[tuple[float, float], ...] = ()
+    speed_mps: float = 0.0
+    start_s: float = 0.0
+
+    @property
+    def moving(self) -> bool:
+        return bool(self.path) and self.speed_mps > 0
+
+    def position_at(self, t_s: float) -> tuple[float, float]:
+        """Where the footprint's centre is ``t_s`` into the flight, m."""
+        if not self.moving or t_s <= self.start_s:
+            return self.position
+        todo = self.speed_mps * (t_s - self.start_s)
+        here = self.position
+        for nxt in self.path:
+            seg = math.hypot(nxt[0] - here[0], nxt[1] - here[1])
+            if todo <= seg and seg > 0:
+                f = todo / seg
+                return (here[0] + f * (nxt[0] - here[0]), here[1] + f * (nxt[1] - here[1]))
+            todo -= seg
+            here = nxt
+        return here
 
 
 @dataclass(frozen=True)
@@ -91,6 +127,9 @@ class SceneSpec:
     """The surroundings (``[scene]``)."""
 
     ground: str = "grass"
+    road_width_m: float = 0.0
+    road_markings: bool = False
+    shadows: bool = False
     backdrop_trees: int = 24
     backdrop_radius_m: tuple[float, float] = (18.0, 40.0)
     light_azimuth_deg: float = 150.0
@@ -109,6 +148,7 @@ class RandomizeSpec:
     jitter_m: float = 0.0
     textures: bool = True
     light_deg: float = 10.0
+    start_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -153,8 +193,13 @@ def randomize(scenario: Scenario, run: int, seed: int | None = None) -> RunSetup
     obs = []
     for ob in scenario.obstacles:
         dx, dy = (rng.uniform(-r.jitter_m, r.jitter_m, 2) if r.jitter_m > 0 else (0.0, 0.0))
-        obs.append(dataclasses.replace(
-            ob, position=(ob.position[0] + float(dx), ob.position[1] + float(dy))))
+        moved = dataclasses.replace(
+            ob, position=(ob.position[0] + float(dx), ob.position[1] + float(dy)),
+            path=tuple((px + float(dx), py + float(dy)) for px, py in ob.path))
+        if moved.moving and r.start_time_s > 0:
+            dt = float(rng.uniform(-r.start_time_s, r.start_time_s))
+            moved = dataclasses.replace(moved, start_s=max(0.0, moved.start_s + dt))
+        obs.append(moved)
     # one of TEXTURE_VARIANTS pattern sets (cached across runs in a process)
     tex_seed = int(rng.integers(1, TEXTURE_VARIANTS + 1)) if r.textures else 0
     light = scenario.scene.light_azimuth_deg + float(rng.uniform(-r.light_deg, r.light_deg))
@@ -171,8 +216,76 @@ _REQUIRED = {
     "drone": ("start", "speed_mps", "radius_m", "goal_x_m", "max_time_s"),
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
 }
-_POSITIVE = {"speed_mps", "radius_m", "max_time_s", "physics_hz", "tau_s", "max_accel_mps2",
-             "max_speed_mps", "wobble_tau_s", "attitude_tau_s", "width", "height", "hfov_deg", "fps", "height_m"}
+#: what the simulator can honour, per key: (low, high, low excluded); tuples are checked per value
+_BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "drone.start": (-1000.0, 1000.0, False),
+    "drone.speed_mps": (0.0, 10.0, True),
+    "drone.radius_m": (0.0, 3.0, True),
+    "drone.goal_x_m": (-1000.0, 1000.0, False),
+    "drone.max_time_s": (0.0, 600.0, True),
+    "drone.yaw_deg": (-360.0, 360.0, False),
+    "drone.physics_hz": (1.0, 1000.0, False),
+    "drone.tau_s": (0.0, 10.0, True),
+    "drone.max_accel_mps2": (0.0, 50.0, True),
+    "drone.max_speed_mps": (0.0, 30.0, True),
+    "drone.max_yaw_rate_radps": (0.0, 10.0, True),
+    "drone.wobble_deg": (0.0, 20.0, False),
+    "drone.wobble_tau_s": (0.0, 10.0, True),
+    "drone.attitude_tau_s": (0.0, 5.0, True),
+    "drone.wind_mps": (-20.0, 20.0, False),
+    "drone.gust_mps": (0.0, 15.0, False),
+    "drone.gust_tau_s": (0.0, 60.0, True),
+    "drone.drag_per_s": (0.0, 5.0, False),
+    "camera.width": (32, 1920, False),
+    "camera.height": (24, 1080, False),
+    "camera.hfov_deg": (10.0, 150.0, False),
+    "camera.fps": (0.0, 120.0, True),
+    "camera.latency_s": (0.0, 2.0, False),
+    "camera.noise_std": (0.0, 50.0, False),
+    "camera.pitch_deg": (-60.0, 60.0, False),
+    "camera.motion_blur": (0.0, 1.0, False),
+    "camera.blur_samples": (2, 8, False),
+    "camera.exposure_std": (0.0, 1.0, False),
+    "camera.auto_exposure_ev": (0.0, 2.0, False),
+    "camera.vibration_deg": (0.0, 10.0, False),
+    "camera.vibration_hz": (0.0, 200.0, False),
+    "scene.road_width_m": (0.0, 60.0, False),
+    "scene.backdrop_trees": (0, 200, False),
+    "scene.backdrop_radius_m": (1.0, 85.0, False),
+    "scene.light_azimuth_deg": (-360.0, 360.0, False),
+    "scene.light_elevation_deg": (0.0, 90.0, False),
+    "scene.light": (0.0, 2.0, False),
+    "scene.ambient": (0.0, 2.0, False),
+    "randomize.seed": (0, 2**32 - 1, False),
+    "randomize.start_y_m": (-50.0, 50.0, False),
+    "randomize.start_x_m": (-50.0, 50.0, False),
+    "randomize.jitter_m": (0.0, 5.0, False),
+    "randomize.light_deg": (0.0, 180.0, False),
+    "randomize.start_time_s": (0.0, 60.0, False),
+    "obstacle.position": (-1000.0, 1000.0, False),
+    "obstacle.radius_m": (0.0, 20.0, True),
+    "obstacle.height_m": (0.0, 100.0, True),
+    "obstacle.size_m": (0.0, 200.0, True),
+    "obstacle.yaw_deg": (-360.0, 360.0, False),
+    "obstacle.path": (-1000.0, 1000.0, False),
+    "obstacle.speed_mps": (0.0, 20.0, True),
+    "obstacle.start_s": (0.0, 600.0, False),
+}
+
+
+def _bounds_of(table: str, key: str) -> tuple[float, float, bool] | None:
+    return _BOUNDS.get(f"{'obstacle' if table.startswith('obstacles[') else table}.{key}")
+
+
+def _check_bounds(bad: Any, table: str, key: str, values: list[float]) -> None:
+    b = _bounds_of(table, key)
+    if b is None:
+        return
+    lo, hi, open_lo = b
+    for v in values:
+        if (v <= lo if open_lo else v < lo) or v > hi:
+            low = f"more than {lo:g}" if open_lo else f"at least {lo:g}"
+            raise bad(f"{low} and at most {hi:g}")
 
 
 class _Lines:
@@ -230,16 +343,12 @@ def _convert(src: str, lines: _Lines, table: str, key: str, value: Any, default:
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
             raise bad("an integer")
-        if key in _POSITIVE and value <= 0:
-            raise bad("positive")
+        _check_bounds(bad, table, key, [value])
         return value
     if isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise bad("a number")
-        if key in _POSITIVE and value <= 0:
-            raise bad("positive")
-        if value < 0 and key not in ("yaw_deg", "pitch_deg", "light_azimuth_deg"):
-            raise bad("at least 0")
+        _check_bounds(bad, table, key, [value])
         return float(value)
     if isinstance(default, str):
         if not isinstance(value, str):
@@ -250,9 +359,23 @@ def _convert(src: str, lines: _Lines, table: str, key: str, value: Any, default:
         if (not isinstance(value, list) or len(value) != n or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                 for v in value)):
+            if key == "path" and table.startswith("obstacles["):
+                return _path(bad, table, key, value)
             raise bad(f"a list of {n} numbers")
+        _check_bounds(bad, table, key, list(value))
         return tuple(float(v) for v in value)
     raise AssertionError(default)  # pragma: no cover
+
+
+def _path(bad: Any, table: str, key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    ok = isinstance(value, list) and 1 <= len(value) <= MAX_PATH_POINTS and all(
+        isinstance(p, list) and len(p) == 2 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)
+        for p in value)
+    if not ok:
+        raise bad(f"a list of 1 to {MAX_PATH_POINTS} points [x, y]")
+    _check_bounds(bad, table, key, [float(v) for p in value for v in p])
+    return tuple((float(p[0]), float(p[1])) for p in value)
 
 
 def _table(src: str, lines: _Lines, name: str, data: Any, cls: type, required: tuple[str, ...] = ()
@@ -285,9 +408,10 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
     if "position" not in data:
         raise ScenarioError(f"{src}: [[obstacles]] #{i + 1}{_where(lines, table, '')} is missing "
                             "the required key 'position'")
-    need = ("radius_m", "height_m") if kind == "tree" else ("size_m",)
-    allowed = {"kind", "position", "texture", "name"} | set(need)
-    if kind != "tree":
+    round_ = kind in ROUND_KINDS
+    need = ("radius_m", "height_m") if round_ else ("size_m",)
+    allowed = {"kind", "position", "texture", "name", "path", "speed_mps", "start_s"} | set(need)
+    if not round_:
         allowed.add("yaw_deg")
     for key in data:
         if key not in allowed:
@@ -301,8 +425,11 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
     defaults = {f.name: f.default for f in dataclasses.fields(ObstacleSpec)}
     defaults["kind"], defaults["position"] = "", (0.0, 0.0)
     values = {k: _convert(src, lines, table, k, v, defaults[k]) for k, v in data.items()}
-    if kind != "tree" and min(values["size_m"]) <= 0:
-        raise _fail(src, lines, table, "size_m", "must be three positive lengths")
+    if values.get("path") and "speed_mps" not in values:
+        raise _fail(src, lines, table, "path", "needs speed_mps, the speed along it in m/s")
+    if ("speed_mps" in values or "start_s" in values) and not values.get("path"):
+        key = "speed_mps" if "speed_mps" in values else "start_s"
+        raise _fail(src, lines, table, key, "needs path, the points [x, y] the obstacle moves to")
     return ObstacleSpec(**values)
 
 
@@ -329,6 +456,10 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise _fail(source, lines, "", "obstacles", "must be an array of tables [[obstacles]]")
+    if len(obstacles) > MAX_OBSTACLES:
+        where = _where(lines, f"obstacles[{MAX_OBSTACLES}]", "")
+        raise ScenarioError(f"{source}: [[obstacles]] #{MAX_OBSTACLES + 1}{where}: the simulator "
+                            f"takes at most {MAX_OBSTACLES} obstacles")
     obs = tuple(_obstacle(source, lines, i, ob) for i, ob in enumerate(obstacles))
     obs = tuple(dataclasses.replace(o, name=o.name or f"{o.kind} {i + 1}")
                 for i, o in enumerate(obs))
@@ -340,6 +471,18 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     d = tables["drone"]
     if d.goal_x_m <= d.start[0]:
         raise _fail(source, lines, "drone", "goal_x_m", "must lie ahead of the start (x)")
+    if not 0.0 <= d.start[2] <= 100.0:
+        raise _fail(source, lines, "drone", "start", "must have a height z between 0 and 100 m")
+    if d.speed_mps > d.max_speed_mps:
+        raise _fail(source, lines, "drone", "speed_mps",
+                    f"must be at most drone.max_speed_mps ({d.max_speed_mps:g} m/s)")
+    c = tables["camera"]
+    if c.vibration_deg > 0 and c.vibration_hz <= 0:
+        raise _fail(source, lines, "camera", "vibration_hz",
+                    "must be more than 0 when camera.vibration_deg is set")
+    lo, hi = tables["scene"].backdrop_radius_m
+    if hi < lo:
+        raise _fail(source, lines, "scene", "backdrop_radius_m", "must be [min, max] with min <= max")
     return Scenario(name=data["name"], description=data["description"], obstacles=obs,
                     source=source, **tables)
 

@@ -6,7 +6,8 @@ a name ending in ``.png``/``.jpg`` is read from that file instead.
 
 Names: ``bark``, ``bark-light``, ``bark-dark``, ``canopy``, ``grass``, ``asphalt``, ``paint-red``,
 ``paint-blue``, ``paint-white``, ``paint-grey``, ``paint-green``, ``glass``, ``tyre``, ``crate``,
-``brick``, ``backdrop``, ``sky``.
+``brick``, ``backdrop``, ``sky``, ``facade``, ``facade-grey``, ``facade-red``, ``hedge``,
+``plaster``, ``metal``, ``sign``, ``paving``, ``clothes``, ``marking``, ``shadow``.
 """
 
 from __future__ import annotations
@@ -218,7 +219,94 @@ def backdrop(seed: int) -> np.ndarray:
     return img
 
 
+def facade(seed: int, tone: str = "") -> np.ndarray:
+    """A house front, one storey of 3 m tiled: rendered wall with a window per 2 m (frame, sill,
+    dark glass reflecting the street), a downpipe, and grime running down."""
+    rng = np.random.default_rng(seed)
+    h, w = 512, 256  # 3 m x 2 m (stretched on the wall)
+    wall = {"": (150, 180, 205), "grey": (150, 150, 150), "red": (60, 80, 150)}.get(
+        tone, (150, 180, 205))
+    g = fractal((h, w), (6, 4), 3, rng)
+    img = np.clip(np.asarray(wall, np.float32)[None, None, :] * (1.0 + 0.07 * g[..., None]),
+                  0, 255).astype(np.uint8)
+    x0, x1, y0, y1 = 60, 196, 120, 387
+    cv2.rectangle(img, (x0 - 8, y0 - 8), (x1 + 8, y1 + 8), (225, 225, 225), -1)  # frame
+    t = np.linspace(0, 1, y1 - y0, dtype=np.float32)[:, None]
+    refl = 0.55 - 0.35 * t + 0.15 * fractal((y1 - y0, x1 - x0), (4, 8), 2, rng)
+    img[y0:y1, x0:x1] = _colour(refl, (40, 35, 30), (200, 185, 170))
+    cv2.line(img, ((x0 + x1) // 2, y0), ((x0 + x1) // 2, y1), (225, 225, 225), 5)
+    cv2.rectangle(img, (x0 - 14, y1 + 8), (x1 + 14, y1 + 18), (190, 190, 195), -1)  # sill
+    grime = np.clip(fractal((h, w), (2, 24), 2, rng), 0, None)
+    img = np.clip(img * (1 - 0.12 * grime[..., None]), 0, 255).astype(np.uint8)
+    cv2.line(img, (8, 0), (8, h), (90, 95, 100), 6)  # downpipe
+    return img
+
+
+def hedge(seed: int) -> np.ndarray:
+    """A clipped hedge: dense small leaves, darker in the gaps (low contrast at a distance)."""
+    rng = np.random.default_rng(seed)
+    n = fractal((256, 256), (24, 24), 3, rng, gain=0.6)
+    return _colour(0.45 + 0.2 * n, (20, 55, 25), (55, 120, 65))
+
+
+def plaster(seed: int) -> np.ndarray:
+    """A plain white rendered wall: almost no texture."""
+    rng = np.random.default_rng(seed)
+    n = fractal((256, 256), (3, 3), 2, rng)
+    return _colour(0.9 + 0.015 * n, (200, 200, 200), (245, 245, 245))
+
+
+def metal(seed: int) -> np.ndarray:
+    """A galvanised pole: grey with faint vertical streaks."""
+    rng = np.random.default_rng(seed)
+    n = fractal((256, 64), (2, 16), 2, rng)
+    return _colour(0.55 + 0.1 * n, (90, 90, 95), (200, 200, 205))
+
+
+def sign(seed: int) -> np.ndarray:
+    """A road sign: a red ring on white (its face), grey on the back half."""
+    img = np.full((128, 256, 3), (170, 170, 175), np.uint8)
+    cv2.circle(img, (64, 64), 58, (30, 30, 200), -1, cv2.LINE_AA)
+    cv2.circle(img, (64, 64), 42, (240, 240, 240), -1, cv2.LINE_AA)
+    cv2.putText(img, str(30 + 10 * (seed % 4)), (34, 80), cv2.FONT_HERSHEY_SIMPLEX, 1.2,
+                (20, 20, 20), 3, cv2.LINE_AA)
+    return img
+
+
+def clothes(seed: int) -> np.ndarray:
+    """A person seen around: a coat above trousers, with folds, skin at the top."""
+    rng = np.random.default_rng(seed)
+    h, w = 256, 128
+    coat = np.asarray(((120, 60, 30), (40, 40, 150), (50, 110, 60), (90, 90, 90))[seed % 4],
+                      np.float32)
+    folds = 1.0 + 0.15 * fractal((h, w), (6, 3), 2, rng)
+    img = np.clip(coat[None, None, :] * folds[..., None], 0, 255).astype(np.uint8)
+    img[int(0.55 * h):] = np.clip(np.asarray((60, 45, 40), np.float32) * folds[int(0.55 * h):, :,
+                                  None], 0, 255).astype(np.uint8)
+    img[: int(0.1 * h)] = (120, 150, 200)  # face and neck
+    return img
+
+
+def paving(seed: int) -> np.ndarray:
+    """Pavement: grey concrete slabs of 0.5 m (the tile is 2 m) with dark joints."""
+    rng = np.random.default_rng(seed)
+    g = fractal((256, 256), (8, 8), 2, rng)
+    img = _colour(0.6 + 0.06 * g, (110, 110, 112), (200, 200, 205))
+    for k in range(0, 256, 64):
+        cv2.line(img, (k, 0), (k, 255), (80, 80, 82), 2)
+        cv2.line(img, (0, k), (255, k), (80, 80, 82), 2)
+    return img
+
+
+def solid(grey: int) -> np.ndarray:
+    return np.full((8, 8, 3), grey, np.uint8)
+
+
 _BUILDERS: dict[str, Callable[[int], np.ndarray]] = {
+    "facade": lambda s: facade(s), "facade-grey": lambda s: facade(s, "grey"),
+    "facade-red": lambda s: facade(s, "red"), "hedge": hedge, "plaster": plaster,
+    "metal": metal, "sign": sign, "paving": paving, "clothes": clothes, "marking": lambda s: solid(235),
+    "shadow": lambda s: solid(0),
     "bark": lambda s: bark(s), "bark-light": lambda s: bark(s, "light"),
     "bark-dark": lambda s: bark(s, "dark"), "canopy": canopy, "grass": grass, "asphalt": asphalt,
     "glass": glass, "tyre": tyre, "crate": crate, "brick": brick, "sky": sky, "backdrop": backdrop,

@@ -1,5 +1,5 @@
-"""Analytic world: obstacles as vertical cylinders (trees) and oriented boxes (cars, boxes,
-walls); the drone as a circle of ``radius_m`` in the horizontal plane at its altitude.
+"""Analytic world: obstacles as vertical cylinders (trees, poles, signs, people) and oriented
+boxes (cars, boxes, walls, buildings, hedges), some of them moving along a path; the drone as a circle of ``radius_m`` in the horizontal plane at its altitude.
 
 Clearance is the distance between the drone's circle and the obstacle's footprint (negative when
 they overlap); an obstacle is hit when the clearance is <= 0 and the drone flies below its top.
@@ -7,12 +7,13 @@ they overlap); an obstacle is hit when the clearance is <= 0 and the drone flies
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from looming.sim.scenario import ObstacleSpec
+from looming.sim.scenario import ROUND_KINDS, ObstacleSpec
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,7 @@ class Body:
 
     Attributes:
         name: its name (``tree 1``, ``car 2``...).
-        kind: tree, car, box or wall.
+        kind: one of :data:`~looming.sim.scenario.OBSTACLE_KINDS`.
         centre: ``(x, y)`` m.
         radius_m: cylinder radius (trees), 0 for boxes.
         half_size: ``(half length, half width)`` of a box, m.
@@ -39,7 +40,7 @@ class Body:
 
     @staticmethod
     def of(spec: ObstacleSpec) -> Body:
-        if spec.kind == "tree":
+        if spec.kind in ROUND_KINDS:
             return Body(spec.name, spec.kind, spec.position, spec.radius_m, (0.0, 0.0), 0.0,
                         spec.height_m)
         length, width, height = spec.size_m
@@ -50,7 +51,7 @@ class Body:
         """Distance from points to the footprint's boundary (negative inside), m."""
         dx = np.asarray(x, float) - self.centre[0]
         dy = np.asarray(y, float) - self.centre[1]
-        if self.kind == "tree":
+        if self.radius_m > 0:
             return np.hypot(dx, dy) - self.radius_m
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         u, v = c * dx + s * dy, -s * dx + c * dy  # into the box frame
@@ -62,15 +63,15 @@ class Body:
     @property
     def max_x_m(self) -> float:
         """The farthest x of the footprint (the drone has passed it beyond this)."""
-        if self.kind == "tree":
+        if self.radius_m > 0:
             return self.centre[0] + self.radius_m
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         hx, hy = self.half_size
         return self.centre[0] + abs(c) * hx + abs(s) * hy
 
     def corners(self) -> np.ndarray:
-        """``(4, 2)`` footprint corners of a box, m (empty for trees)."""
-        if self.kind == "tree":
+        """``(4, 2)`` footprint corners of a box, m (empty for cylinders)."""
+        if self.radius_m > 0:
             return np.empty((0, 2))
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         hx, hy = self.half_size
@@ -83,6 +84,7 @@ class World:
     """The obstacles of one run, with collision and progress bookkeeping."""
 
     def __init__(self, obstacles: tuple[ObstacleSpec, ...], drone_radius_m: float) -> None:
+        self.specs = obstacles
         self.bodies = [Body.of(o) for o in obstacles]
         self.radius_m = drone_radius_m
         self.min_clearance_m = math.inf
@@ -92,10 +94,18 @@ class World:
         """``(K,)`` clearance to each obstacle of a drone centred at ``(x, y)``, m."""
         return np.array([float(b.distance(x, y)) for b in self.bodies]) - self.radius_m
 
-    def step(self, x: float, y: float, z: float) -> str | None:
-        """Update the clearance and passes at a drone position; the name of what it hit, or None."""
+    def move_to(self, t_s: float) -> None:
+        """Put the moving obstacles where they are ``t_s`` into the flight."""
+        for i, spec in enumerate(self.specs):
+            if spec.moving:
+                self.bodies[i] = dataclasses.replace(self.bodies[i], centre=spec.position_at(t_s))
+
+    def step(self, x: float, y: float, z: float, t_s: float = 0.0) -> str | None:
+        """Update the clearance and passes at a drone position ``t_s`` into the flight; the name
+        of what it hit, or None."""
         if not self.bodies:
             return None
+        self.move_to(t_s)
         clear = self.clearances(x, y)
         below = np.array([z - self.radius_m < b.height_m for b in self.bodies])
         active = np.where(below, clear, np.inf)
