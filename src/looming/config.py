@@ -12,36 +12,19 @@ description says what was chosen and why.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import enum
-import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
 
+from looming.bounds import check_field, param, suggest
 from looming.errors import ConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
-
-
-def param(
-    default: Any,
-    doc: str,
-    *,
-    unit: str = "",
-    lo: float | None = None,
-    hi: float | None = None,
-    choices: tuple[str, ...] | None = None,
-) -> Any:
-    """A schema field: its default, a one-line description, its unit and its valid range."""
-    meta = {"doc": doc, "unit": unit, "lo": lo, "hi": hi, "choices": choices}
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=meta)
-    return field(default=default, metadata=meta)
 
 
 @dataclass
@@ -544,7 +527,7 @@ class Config:
             hints = get_type_hints(type(section))
             for f in dataclasses.fields(section):
                 _check_value(f"{section_name}.{f.name}", getattr(section, f.name),
-                             hints[f.name], f.metadata)
+                             hints[f.name], f)
         p = self.proximity
         if p.scale_max < p.scale_min:
             raise ConfigError("proximity.scale_max must be at least proximity.scale_min")
@@ -605,48 +588,12 @@ def keys() -> list[str]:
     return [f"{name}.{f.name}" for name, s in _sections(cfg) for f in dataclasses.fields(s)]
 
 
-def _suggest(name: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.5)
-    return f"; did you mean '{close[0]}'?" if close else ""
+_suggest = suggest
 
 
-def _check_value(key: str, value: Any, typ: Any, meta: Any) -> None:
-    base = getattr(typ, "__origin__", typ)
-    if base is list:
-        if not isinstance(value, list) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-        ):
-            raise ConfigError(f"{key} must be a list of numbers, got {value!r}")
-        items = value
-    elif typ is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{key} must be true or false, got {value!r}")
-        return
-    elif typ is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key} must be an integer, got {value!r}")
-        items = [value]
-    elif typ is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value
-        ):
-            raise ConfigError(f"{key} must be a finite number, got {value!r}")
-        items = [value]
-    elif typ is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{key} must be a string, got {value!r}")
-        choices = meta.get("choices")
-        if choices and value not in choices:
-            raise ConfigError(
-                f"{key} must be one of {', '.join(choices)}, got '{value}'{_suggest(value, list(choices))}"
-            )
-        return
-    else:  # pragma: no cover - schema error
-        raise TypeError(f"unsupported schema type for {key}: {typ}")
-    lo, hi = meta.get("lo"), meta.get("hi")
-    for v in items:
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise ConfigError(f"{key} must lie in [{lo:g}, {hi:g}], got {v!r}")
+def _check_value(key: str, value: Any, typ: Any, f: dataclasses.Field[Any]) -> None:
+    default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+    check_field(key, value, typ, f.metadata, default)
 
 
 def _coerce(key: str, value: Any, typ: Any) -> Any:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, number
+from looming.control.loop import MAX_DURATION_S, MIN_DURATION_S
 from looming.vehicles.registry import VEHICLES
 
 ORDER = 20
@@ -25,8 +26,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="output folder for frames.jsonl, sent.jsonl, summary.json (default: flight)")
     p.add_argument("--dry-run", action="store_true",
                    help="send nothing (no take-off); log what would have been sent")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="land after S seconds in the air")
+    p.add_argument("--duration", type=number(MIN_DURATION_S, MAX_DURATION_S, unit="s"),
+                   default=None, metavar="S",
+                   help=f"land after S seconds in the air ({MIN_DURATION_S:g} to "
+                        f"{MAX_DURATION_S:g} s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(p)
 
@@ -34,11 +37,8 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from looming.errors import LoomingError
     from looming.fly import fly
 
-    if args.duration is not None and args.duration <= 0:
-        raise LoomingError("--duration must be positive")
     cfg, mode = config_from_args(args)
     bar = tqdm(unit="frame", desc=f"{args.vehicle}{' (dry run)' if args.dry_run else ''}",
                file=sys.stderr, disable=args.no_progress or None)

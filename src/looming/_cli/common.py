@@ -3,8 +3,29 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from typing import Any
 
+from looming.bounds import parse_number
 from looming.config import Config, Mode, build
+from looming.errors import ConfigError
+
+
+def number(lo: float, hi: float, *, unit: str = "", integer: bool = False
+           ) -> Callable[[str], Any]:
+    """An argparse ``type=`` that takes a finite number in ``[lo, hi]`` (an integer when
+    ``integer``) and refuses anything else, NaN and infinity included, with one sentence naming
+    the value and the range (``argument --duration: must be a number in [0.1, 86400] s, got
+    'nan'``)."""
+
+    def parse(text: str) -> Any:
+        try:
+            return parse_number("value", text, lo, hi, unit=unit, integer=integer)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("value ")) from None
+
+    parse.__name__ = "integer" if integer else "number"  # argparse names the type in errors
+    return parse
 
 
 def add_config_options(p: argparse.ArgumentParser, mode: bool = True) -> None:

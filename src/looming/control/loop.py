@@ -30,6 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+from looming.bounds import check_number
 from looming.config import Config
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
@@ -41,6 +42,9 @@ from looming.types import Command, ControlOutput, FrameResult, Velocity
 from looming.vehicles.base import Vehicle
 
 log = logging.getLogger(__name__)
+
+#: the range of ``duration_s`` (``looming fly --duration``): a limit that is always on.
+MIN_DURATION_S, MAX_DURATION_S = 0.1, 86400.0
 
 
 def _sent_json(safe: SafeOutput, velocity: Velocity) -> dict[str, Any]:
@@ -73,6 +77,8 @@ class FlightLoop:
                  on_frame: Callable[[FrameResult, SafeOutput], None] | None = None) -> None:
         if vehicle is None and not dry_run:
             raise LoomingError("a flight needs a vehicle unless it is a dry run")
+        if duration_s is not None:  # NaN would switch the flight-time limit off
+            check_number("duration_s", duration_s, MIN_DURATION_S, MAX_DURATION_S, unit="s")
         self.pipeline, self.source, self.vehicle = pipeline, source, vehicle
         self.config = config
         self.out = Path(out_dir)
