@@ -11,10 +11,32 @@ multi-scale template matching, and a controller that steers around what is close
     >>> result.command, result.threat, result.obstacles  # doctest: +SKIP
 """
 
-from looming.config import Config, Mode
-from looming.errors import LoomingError
-from looming.perception.pipeline import Pipeline
-from looming.types import Command, ControlOutput, FrameResult, Obstacle, Threat, Velocity
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from looming.config import Config, Mode
+    from looming.errors import LoomingError
+    from looming.perception.pipeline import Pipeline
+    from looming.types import Command, ControlOutput, FrameResult, Obstacle, Threat, Velocity
+
+#: name -> module; imported on first use, so ``import looming`` (and the command line, which can
+#: then take Ctrl-C from its first line) does not load OpenCV.
+_LAZY = {"Config": "looming.config", "Mode": "looming.config", "LoomingError": "looming.errors",
+         "Pipeline": "looming.perception.pipeline", "Command": "looming.types",
+         "ControlOutput": "looming.types", "FrameResult": "looming.types",
+         "Obstacle": "looming.types", "Threat": "looming.types", "Velocity": "looming.types"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'looming' has no attribute {name!r}")
+
 
 __all__ = [
     "Command",

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time
@@ -17,7 +16,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError
+from looming.errors import LoomingError, OutputError, ended_by
+from looming.outputs import DiskGuard, JsonlWriter, ReservedJson, prepare_dir, whole_step
 from looming.perception.pipeline import Pipeline
 from looming.sources.base import Frame, Source
 from looming.stats import StreamingPercentiles
@@ -125,22 +125,31 @@ def iterate(pipeline: Pipeline, source: Source, max_frames: int | None = None,
             stats: RunStats | None = None) -> Iterator[tuple[Frame, FrameResult]]:
     """Yield ``(frame, result)`` for every readable frame; corrupt frames are skipped and
     counted in ``stats.skipped``."""
-    n = 0
+    stats = stats if stats is not None else RunStats()
     for frame in source.frames():
-        if max_frames is not None and n >= max_frames:
+        if max_frames is not None and stats.frames >= max_frames:
             break
-        n += 1
-        if stats is not None:
-            stats.frames += 1
-        if frame.image is None or frame.image.size == 0:
-            log.warning("frame %d could not be decoded: skipped", frame.index)
-            if stats is not None:
-                stats.skipped += 1
-            continue
-        result = pipeline.process(frame.image, frame.t_s, frame.index)
-        if stats is not None:
-            stats.add(result)
-        yield frame, result
+        result = _process(pipeline, frame, stats)
+        if result is not None:
+            yield frame, result
+
+
+def _process(pipeline: Pipeline, frame: Frame, stats: RunStats) -> FrameResult | None:
+    """The pipeline's result for ``frame``, counted in ``stats``; ``None`` for a frame that
+    could not be decoded (skipped and counted)."""
+    stats.frames += 1
+    if frame.image is None or frame.image.size == 0:
+        log.warning("frame %d could not be decoded: skipped", frame.index)
+        stats.skipped += 1
+        return None
+    result = pipeline.process(frame.image, frame.t_s, frame.index)
+    stats.add(result)
+    return result
+
+
+#: the files ``looming run`` writes; an earlier run's are removed first, so a rerun into the
+#: same folder never leaves an old video beside new results.
+RUN_OUTPUTS = ("frames.jsonl", "summary.json", "annotated.mp4")
 
 
 def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = True,
@@ -148,39 +157,71 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
         on_frame: Callable[[Frame, FrameResult], None] | None = None) -> dict[str, Any]:
     """Run ``pipeline`` on ``source`` and write the outputs into ``out_dir``.
 
+    Durable on every way out: ``frames.jsonl`` holds whole lines at every moment, and on the
+    end of the source, ``max_frames``, a stop signal (:class:`~looming.errors.Stopped`), a full
+    disk or any error the video is finished and ``summary.json`` is written with ``ended``
+    (``complete``, ``SIGINT``, ``SIGTERM``, ``SIGHUP`` or ``error``) and what was done; then the
+    exception, if any, propagates.
+
     Returns the summary (also written as ``summary.json``).
     """
     from looming.control.clock import ContactClock
     from looming.viz.overlay import draw
 
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise LoomingError(f"cannot create output folder {out}: {exc.strerror}") from None
+    out = prepare_dir(out_dir, RUN_OUTPUTS)
     stats = RunStats(source=source.name, mode=pipeline.mode.value)
+    summary_file = ReservedJson(out / "summary.json", {"ended": "running", **stats.to_json()})
+    guard = DiskGuard(out)
     t0 = time.perf_counter()
-    with ExitStack() as stack:
-        jsonl = stack.enter_context((out / "frames.jsonl").open("w", encoding="utf-8"))
-        writer = VideoWriter(out / "annotated.mp4", source.fps or 15.0) if video else None
-        if writer is not None:
-            stack.callback(writer.close)
-        stack.callback(source.close)
-        clock = ContactClock(pipeline.config)
-        for frame, result in iterate(pipeline, source, max_frames, stats):
-            if result.reset:
-                clock.reset()
-            record = result.to_json()
-            width = frame.image.shape[1] if frame.image is not None else 0
-            record["risk"] = round(clock.update(result, width), 4) if width else 0.0
-            jsonl.write(json.dumps(record) + "\n")
-            if writer is not None and frame.image is not None:
-                writer.write(draw(frame.image, result, pipeline.config.decision.centre_width))
-            if on_frame is not None:
-                on_frame(frame, result)
-    stats.wall_s = time.perf_counter() - t0
-    summary = stats.to_json()
-    if stats.processed == 0:
-        raise LoomingError(f"{source.name}: no frame could be read")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    failure: BaseException | None = None
+    jsonl: JsonlWriter | None = None
+    writer: VideoWriter | None = None
+    try:
+        with ExitStack() as stack:
+            stack.callback(source.close)
+            jsonl = stack.enter_context(JsonlWriter(out / "frames.jsonl"))
+            writer = VideoWriter(out / "annotated.mp4", source.fps or 15.0) if video else None
+            if writer is not None:
+                stack.callback(writer.close)
+            clock = ContactClock(pipeline.config)
+            for frame in source.frames():
+                if max_frames is not None and stats.frames >= max_frames:
+                    break
+                guard.check(f"{jsonl.lines} frames")
+                with whole_step():  # a stop signal waits for the frame to be written
+                    result = _process(pipeline, frame, stats)
+                    if result is None:
+                        continue
+                    if result.reset:
+                        clock.reset()
+                    record = result.to_json()
+                    width = frame.image.shape[1] if frame.image is not None else 0
+                    record["risk"] = round(clock.update(result, width), 4) if width else 0.0
+                    jsonl.write(record)
+                    if writer is not None and frame.image is not None:
+                        writer.write(draw(frame.image, result,
+                                          pipeline.config.decision.centre_width))
+                    if on_frame is not None:
+                        on_frame(frame, result)
+        if stats.processed == 0:
+            raise LoomingError(f"{source.name}: no frame could be read"
+                               + (f" ({source.why_unreadable})" if source.why_unreadable else ""))
+    except BaseException as exc:
+        failure = exc
+        raise
+    finally:
+        stats.wall_s = time.perf_counter() - t0
+        summary = stats.to_json()
+        summary["ended"] = ended_by(failure)
+        if isinstance(failure, LoomingError):
+            summary["error"] = str(failure)
+        summary["frames_written"] = jsonl.lines if jsonl is not None else 0
+        summary["video_frames"] = writer.frames if writer is not None else None
+        try:
+            summary_file.write(summary)
+            summary_file.close()
+        except OutputError:
+            if failure is None:
+                raise
+            log.error("%s could not be written", out / "summary.json")
     return summary

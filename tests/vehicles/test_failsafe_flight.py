@@ -144,9 +144,10 @@ def test_dry_run_sends_nothing(tello_peer, tello_config, tmp_path):
     assert any(r["command"] == "forward" for r in sent)
 
 
-@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT", "SIGHUP"])
 def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
-    """SIGTERM and Ctrl-C (SIGINT) to ``looming fly`` land the drone and exit cleanly."""
+    """SIGTERM, Ctrl-C (SIGINT) and a closed terminal (SIGHUP) to ``looming fly`` land the drone
+    and exit cleanly, with whole outputs that say how the flight ended."""
     import signal
     import subprocess
     import sys
@@ -170,10 +171,14 @@ def test_signal_lands(tello_peer, tello_config, tmp_path, signame):
         proc.kill()
     assert proc.returncode == 0, err
     assert peer.names()[-1] == "land" and not peer.flying
-    reason = "SIGTERM" if signame == "SIGTERM" else "Ctrl-C"
+    reason = "Ctrl-C" if signame == "SIGINT" else signame
     assert f"landed: {reason}" in out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["flight"]["land_reason"] == reason
+    assert summary["ended"] == signame
+    for name in ("frames.jsonl", "sent.jsonl"):
+        text = (tmp_path / "out" / name).read_text()
+        assert text.endswith("\n") and all(json.loads(line) for line in text.splitlines())
 
 
 def test_cli_dry_run_with_a_source_needs_no_drone(tmp_path):

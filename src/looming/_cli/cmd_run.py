@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, kept, number
 
 ORDER = 10
 HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) or ROS bag"
@@ -16,7 +16,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    "or synthetic (a generated approach clip)")
     add_config_options(p)
     p.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out)")
-    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
+    p.add_argument("--max-frames", type=number(1, 10**9, integer=True), default=None,
+                   metavar="N", help="stop after N frames")
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -26,12 +27,10 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from looming import runner
-    from looming.errors import LoomingError
+    from looming.errors import Stopped
     from looming.perception.pipeline import Pipeline
     from looming.sources.files import open_source
 
-    if args.max_frames is not None and args.max_frames < 1:
-        raise LoomingError("--max-frames must be at least 1")
     cfg, mode = config_from_args(args)
     pipeline = Pipeline(cfg, mode)
     source = open_source(args.source, topic=args.topic)
@@ -48,6 +47,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = runner.run(pipeline, source, args.out, video=not args.no_video,
                              max_frames=args.max_frames, on_frame=tick)
+    except Stopped as exc:
+        bar.close()
+        print(f"looming: stopped by {exc.signame}; {kept(args.out, runner.RUN_OUTPUTS)}",
+              file=sys.stderr)
+        return exc.exit_code
     finally:
         bar.close()
     print(f"{summary['processed']} frames ({summary['skipped_frames']} skipped), "

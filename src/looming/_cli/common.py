@@ -28,6 +28,24 @@ def number(lo: float, hi: float, *, unit: str = "", integer: bool = False
     return parse
 
 
+def kept(out: str, names: tuple[str, ...]) -> str:
+    """What a stopped command left in ``out``: ``kept 412 frames in out: frames.jsonl, ...``."""
+    import json
+    from pathlib import Path
+
+    there = [n for n in names if "*" not in n and (Path(out) / n).exists()]
+    if not there:
+        return "nothing was written yet"
+    n = None
+    if "summary.json" in there:
+        try:
+            n = json.loads((Path(out) / "summary.json").read_text("utf-8")).get("frames_written")
+        except (OSError, ValueError, AttributeError):
+            n = None
+    frames = f"{n} frames " if n is not None else ""
+    return f"kept {frames}in {out}: {', '.join(there)}"
+
+
 def add_config_options(p: argparse.ArgumentParser, mode: bool = True) -> None:
     if mode:
         p.add_argument("--mode", default="proposed",

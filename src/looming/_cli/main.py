@@ -47,6 +47,50 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status: 0, 2 for a user error, 128 + the signal's
+    number when SIGINT, SIGTERM or SIGHUP stopped the work (its outputs are finished)."""
+    from looming._cli.signals import stop_on_signals
+    from looming.errors import Stopped
+
+    with stop_on_signals():
+        try:
+            return _main(argv)
+        except Stopped as exc:
+            _say(f"looming: stopped by {exc.signame}")
+            return exc.exit_code
+        except KeyboardInterrupt:
+            _say("looming: stopped by SIGINT")
+            return 130
+        except BrokenPipeError:  # e.g. looming config show | head -1
+            _quiet_stdout()
+            return 0
+        except LoomingError as exc:
+            _say(f"looming: error: {exc}")
+            return 2
+        except MemoryError:
+            _say("looming: error: out of memory: give smaller frames (resize the input) or "
+                 "fewer of them")
+            return 2
+
+
+def _say(text: str) -> None:
+    import contextlib
+
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=sys.stderr, flush=True)
+
+
+def _quiet_stdout() -> None:
+    import contextlib
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
@@ -54,14 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
-    try:
-        return int(args._run(args) or 0)
-    except LoomingError as exc:
-        print(f"looming: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("looming: interrupted", file=sys.stderr)
-        return 130
+    return int(args._run(args) or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

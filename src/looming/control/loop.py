@@ -20,7 +20,6 @@ would have been sent.
 
 from __future__ import annotations
 
-import json
 import logging
 import signal
 import threading
@@ -28,12 +27,13 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from looming.bounds import check_number
 from looming.config import Config
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
+from looming.outputs import JsonlWriter, prepare_dir, write_json
 from looming.perception.pipeline import Pipeline
 from looming.runner import RunStats
 from looming.sources.base import Frame, Source
@@ -43,8 +43,16 @@ from looming.vehicles.base import Vehicle
 
 log = logging.getLogger(__name__)
 
+#: what a flight writes; an earlier flight's files in the same folder are removed first.
+FLY_OUTPUTS = ("frames.jsonl", "sent.jsonl", "summary.json")
 #: the range of ``duration_s`` (``looming fly --duration``): a limit that is always on.
 MIN_DURATION_S, MAX_DURATION_S = 0.1, 86400.0
+
+
+def _signal_reason(exc: KeyboardInterrupt) -> str:
+    """``Ctrl-C`` for SIGINT, else the signal's name (``SIGHUP``)."""
+    name = getattr(exc, "signame", "SIGINT")
+    return "Ctrl-C" if name == "SIGINT" else name
 
 
 def _sent_json(safe: SafeOutput, velocity: Velocity) -> dict[str, Any]:
@@ -96,7 +104,7 @@ class FlightLoop:
         self._t0 = time.monotonic()
         self._last_frame_index = -1
         self._arrivals: dict[int, float] = {}   # frame index -> monotonic arrival time
-        self._sent_file: IO[str] | None = None
+        self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
         self.health_counts: Counter[str] = Counter()
         self.sent_times: list[float] = []
@@ -105,11 +113,17 @@ class FlightLoop:
         self.first_hover: dict[str, Any] | None = None
         self.land_reason = ""
         self.land_error = ""
+        #: the stop signal that ended the flight (summary.json ``ended``), or ``""``
+        self.ended = ""
 
     # -- control from outside ----------------------------------------------------------------
     def stop(self, reason: str) -> None:
         """Land as soon as possible (thread- and signal-safe)."""
         self._stop_reason = self._stop_reason or reason
+
+    def _stop_by(self, signame: str, reason: str = "") -> None:
+        self.ended = self.ended or signame
+        self.stop(reason or signame)
 
     # -- sending -------------------------------------------------------------------------------
     def _decide(self) -> SafeOutput:
@@ -147,7 +161,7 @@ class FlightLoop:
             if self._sent_file is not None:
                 record = {"t_s": round(now - self._t0, 4), "frame": self._last_frame_index,
                           "dry_run": self.dry_run, **_sent_json(safe, velocity)}
-                self._sent_file.write(json.dumps(record) + "\n")
+                self._sent_file.write(record)
             if self.dry_run:
                 log.debug("dry run: would send %s %s", safe.control.command.value, velocity)
 
@@ -199,7 +213,7 @@ class FlightLoop:
         finally:
             self.mailbox.close()
 
-    def _process(self, frame: Frame, arrived: float, jsonl: IO[str], stats: RunStats) -> None:
+    def _process(self, frame: Frame, arrived: float, jsonl: JsonlWriter, stats: RunStats) -> None:
         stats.frames += 1
         self._last_frame_index = frame.index
         if frame.image is None or frame.image.size == 0:
@@ -214,9 +228,9 @@ class FlightLoop:
                 self.failsafe.perception(False)
             safe = self._decide()
             self._send(safe)
-            jsonl.write(json.dumps({"frame": frame.index, "t_s": round(frame.t_s, 6),
-                                    "error": f"{type(exc).__name__}: {exc}",
-                                    "sent": _sent_json(safe, safe.control.velocity)}) + "\n")
+            jsonl.write({"frame": frame.index, "t_s": round(frame.t_s, 6),
+                         "error": f"{type(exc).__name__}: {exc}",
+                         "sent": _sent_json(safe, safe.control.velocity)})
             return
         with self._lock:  # one update: a fresh frame never pairs with an old decision
             self.failsafe.frame_arrived(arrived)
@@ -235,34 +249,32 @@ class FlightLoop:
         sent_v = safe.control.velocity.clamped(d.max_speed_mps, d.max_vz_mps, d.max_yaw_rate_radps)
         record = result.to_json()
         record["sent"] = _sent_json(safe, sent_v)
-        jsonl.write(json.dumps(record) + "\n")
+        jsonl.write(record)
         if self.on_frame is not None:
             self.on_frame(result, safe)
 
     # -- the flight ----------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Fly until landing; returns the summary (also written as ``summary.json``)."""
-        try:
-            self.out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise LoomingError(f"cannot create output folder {self.out}: {exc.strerror}") from None
+        prepare_dir(self.out, FLY_OUTPUTS)
         stats = RunStats(source=self.source.name, mode=self.pipeline.mode.value)
         old_handler = None
         if self.handle_signals and threading.current_thread() is threading.main_thread():
-            old_handler = signal.signal(signal.SIGTERM, lambda *_: self.stop("SIGTERM"))
+            old_handler = signal.signal(signal.SIGTERM, lambda *_: self._stop_by("SIGTERM"))
         frames_thread = threading.Thread(target=self._read_frames, name="frames", daemon=True)
         cmd_thread = threading.Thread(target=self._command_loop, name="commands", daemon=True)
         try:
-            with (self.out / "frames.jsonl").open("w", encoding="utf-8") as jsonl, \
-                    (self.out / "sent.jsonl").open("w", encoding="utf-8") as sent_file:
+            with JsonlWriter(self.out / "frames.jsonl") as jsonl, \
+                    JsonlWriter(self.out / "sent.jsonl") as sent_file:
                 self._sent_file = sent_file
                 if self.takeoff and not self.dry_run:
                     assert self.vehicle is not None
                     log.info("taking off")
                     try:
                         self.vehicle.takeoff()
-                    except KeyboardInterrupt:
-                        self.stop("Ctrl-C during take-off")
+                    except KeyboardInterrupt as exc:
+                        self._stop_by(getattr(exc, "signame", "SIGINT"),
+                                      f"{_signal_reason(exc)} during take-off")
                     except Exception:
                         # it may be partly up (armed, climbing): bring it down, then report
                         log.error("take-off failed: landing")
@@ -279,8 +291,8 @@ class FlightLoop:
                 while cmd_thread.is_alive():  # landing; a second Ctrl-C does not abandon it
                     try:
                         cmd_thread.join(0.1)
-                    except KeyboardInterrupt:
-                        self.stop("Ctrl-C")
+                    except KeyboardInterrupt as exc:
+                        self._stop_by(getattr(exc, "signame", "SIGINT"), _signal_reason(exc))
                 self._sent_file = None
         finally:
             self.stop("flight ended")
@@ -294,11 +306,11 @@ class FlightLoop:
         stats.wall_s = time.monotonic() - self._t0
         summary = stats.to_json()
         summary["flight"] = self._flight_summary()
-        (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n",
-                                               encoding="utf-8")
+        summary["ended"] = self.ended or "complete"
+        write_json(self.out / "summary.json", summary, indent=2)
         return summary
 
-    def _main_loop(self, jsonl: IO[str], stats: RunStats) -> None:
+    def _main_loop(self, jsonl: JsonlWriter, stats: RunStats) -> None:
         poll_s = min(0.05, self.config.safety.stale_after_s / 3.0)
         while not self._done.is_set():
             try:
@@ -315,8 +327,8 @@ class FlightLoop:
                 # its age counts from when it arrived, not from when the pipeline got to it
                 arrived = self._arrivals.pop(frame.index, time.monotonic())
                 self._process(frame, arrived, jsonl, stats)
-            except KeyboardInterrupt:
-                self.stop("Ctrl-C")
+            except KeyboardInterrupt as exc:
+                self._stop_by(getattr(exc, "signame", "SIGINT"), _signal_reason(exc))
 
     def _flight_summary(self) -> dict[str, Any]:
         times = self.tick_times

@@ -41,6 +41,8 @@ class Source(abc.ABC):
     name: str = "source"
     #: True for live sources (cameras, drones): frames arrive in real time and may be dropped.
     live: bool = False
+    #: why the frames that could not be read were not (``permission denied``, ...), or ``""``.
+    why_unreadable: str = ""
 
     @abc.abstractmethod
     def frames(self) -> Iterator[Frame]:
