@@ -257,6 +257,32 @@ class ProximityConfig:
 class DecisionConfig:
     """Threat per sector, the command and its velocity (thesis 5.3)."""
 
+    strategy: str = param(
+        "sectors", "controller: sectors (thesis 5.3: left/centre/right, sideways until the centre "
+        "clears) or gaps (free space per column, gaps taken, hover and turn when blocked, course "
+        "return; docs/simulator.md)", choices=("sectors", "gaps"),
+    )
+    hfov_deg: float = param(90.0, "horizontal field of view of the camera (gaps: column bearings)",
+                            unit="deg", lo=10.0, hi=170.0)
+    footprint_m: float = param(
+        0.6, "gaps: the half-width the vehicle needs to pass, its radius and a margin", unit="m",
+        lo=0.05, hi=10.0)
+    pass_depth_m: float = param(
+        2.0, "gaps: return to the course this far beyond where the avoided obstacle stood",
+        unit="m", lo=0.0, hi=50.0)
+    return_lateral_mps: float = param(0.4, "gaps: sideways speed back to the course", unit="m/s",
+                                      lo=0.0, hi=20.0)
+    settle_s: float = param(0.3, "gaps: the way ahead stays clear this long at the target offset "
+                            "before going on", unit="s", lo=0.0, hi=10.0)
+    max_detour_m: float = param(8.0, "gaps: stop and look around beyond this offset from the course",
+                                unit="m", lo=0.5, hi=100.0)
+    stop_hover_s: float = param(0.5, "gaps: hover this long when everything ahead is blocked, "
+                                "then turn", unit="s", lo=0.0, hi=30.0)
+    scan_yaw_rate_radps: float = param(0.5, "gaps: yaw rate while looking for a way", unit="rad/s",
+                                       lo=0.05, hi=10.0)
+    scan_max_deg: float = param(75.0, "gaps: turn at most this far from the course each way",
+                                unit="deg", lo=5.0, hi=180.0)
+
     centre_width: float = param(
         0.4, "width of the centre sector as a fraction of the frame", unit="fraction",
         lo=0.05, hi=1.0,

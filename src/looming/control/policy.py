@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -84,8 +85,30 @@ def combine(a: Threat, b: Threat) -> Threat:
     return Threat(max(a.left, b.left), max(a.centre, b.centre), max(a.right, b.right))
 
 
+class Decider(Protocol):
+    """A controller strategy: threat and obstacles of one frame -> a command."""
+
+    def reset(self) -> None: ...
+
+    def decide(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int,
+               t_s: float) -> ControlOutput: ...
+
+
+def make_controller(cfg: DecisionConfig) -> Decider:
+    """The controller ``cfg.strategy`` names: ``sectors`` (:class:`Controller`, the thesis's) or
+    ``gaps`` (:class:`~looming.control.gaps.GapController`)."""
+    if cfg.strategy == "sectors":
+        return Controller(cfg)
+    if cfg.strategy == "gaps":
+        from looming.control.gaps import GapController
+
+        return GapController(cfg)
+    raise ValueError(f"unknown decision.strategy '{cfg.strategy}': choose sectors or gaps")
+
+
 class Controller:
-    """Hysteresis state machine from sector threats to a command and a velocity."""
+    """Hysteresis state machine from sector threats to a command and a velocity (strategy
+    ``sectors``: the thesis's left / centre / right, sideways commands)."""
 
     def __init__(self, cfg: DecisionConfig) -> None:
         self.cfg = cfg

@@ -20,9 +20,9 @@ import numpy as np
 from looming import allocator
 from looming.config import Config, Mode
 from looming.control.policy import (
-    Controller,
     combine,
     lost_track_threat,
+    make_controller,
     obstacle_threat,
     sector_threat,
 )
@@ -93,7 +93,7 @@ class Pipeline:
         self.tracking = Tracking(cfg.tracking)
         self.depth = Depth(cfg.depth)
         self.proximity = Proximity(cfg.proximity)
-        self.controller = Controller(cfg.decision)
+        self.controller = make_controller(cfg.decision)
         self._shape: tuple[int, int] | None = None
         self._roi_mask: np.ndarray | None = None
         self._prev_grey: np.ndarray | None = None

@@ -131,6 +131,7 @@ def _costs(rs: list[dict[str, Any]]) -> dict[str, Any]:
     return {"success_rate": round(sum(r["success"] for r in rs) / n, 4) if n else 0.0,
             "median_detour_m": round(mid, 2), "avoidances": sum(r.get("avoidances", 0) for r in rs),
             "false_avoidances": false, "distance_m": round(dist, 1),
+            "obstacles_in_reach": sum(r.get("obstacles_in_reach", r["obstacles_total"]) for r in rs),
             "false_per_100m": round(100.0 * false / dist, 2) if dist > 0 else 0.0}
 
 
@@ -143,7 +144,7 @@ def table_markdown(report: dict[str, Any]) -> str:
     for row in report["table"]:
         lines.append(
             f"| {row['experiment']} | {row['mode']} | {row['runs']} | "
-            f"{100 * row['success_rate']:.0f} % | {row['obstacles_avoided']}/{row['obstacles_total']}"
+            f"{100 * row['success_rate']:.0f} % | {row['obstacles_avoided']}/{row['obstacles_in_reach']}"
             f" | {row['collisions']} | {row['timeouts']} | {row['median_detour_m']:.2f} | "
             f"{row['false_avoidances']} | {row['false_per_100m']:.1f} |")
     by_mode: dict[str, list[dict[str, Any]]] = {}
@@ -155,7 +156,7 @@ def table_markdown(report: dict[str, Any]) -> str:
         ok = sum(round(r["success_rate"] * r["runs"]) for r in rows)
         lines.append(f"| **all new worlds** | {m} | {n} | {100 * ok / max(1, n):.0f} % | "
                      f"{sum(r['obstacles_avoided'] for r in rows)}/"
-                     f"{sum(r['obstacles_total'] for r in rows)} | "
+                     f"{sum(r['obstacles_in_reach'] for r in rows)} | "
                      f"{sum(r['collisions'] for r in rows)} | {sum(r['timeouts'] for r in rows)}"
                      " | | "
                      f"{sum(r['false_avoidances'] for r in rows)} | |")

@@ -33,8 +33,9 @@ def _in_way(bodies: list[Body], x: float, y: float, yaw: float, half_m: float) -
 
 def flight_costs(scenario: Scenario, run: dict[str, Any], seed: int | None = None
                  ) -> dict[str, Any]:
-    """``detour_m``, ``avoidances``, ``false_avoidances`` and ``distance_m`` (path length) of one
-    run given as :meth:`~looming.sim.runner.RunResult.to_json`."""
+    """``detour_m``, ``avoidances``, ``false_avoidances``, ``distance_m`` (path length) and
+    ``obstacles_in_reach`` (those not wholly beyond the goal line) of one run given as
+    :meth:`~looming.sim.runner.RunResult.to_json`."""
     path = np.asarray([p[:4] if len(p) >= 4 else [*p[:3], 0.0] for p in run["path"]], float)
     y0 = float(run["start"][1]) if run.get("start") else float(path[0, 2])
     detour = float(np.max(np.abs(path[:, 2] - y0))) if len(path) else 0.0
@@ -56,5 +57,14 @@ def flight_costs(scenario: Scenario, run: dict[str, Any], seed: int | None = Non
                                for s in specs], x, y, yaw, half) for tt in times)
             false += not way
         prev = cmd
+    # obstacles that stand wholly beyond the goal line (a background) cannot be passed
+    goal = scenario.drone.goal_x_m
+    in_reach = sum(1 for s in specs if _min_x(Body.of(s)) < goal)
     return {"detour_m": round(detour, 3), "avoidances": avoid, "false_avoidances": false,
-            "distance_m": round(distance, 3)}
+            "distance_m": round(distance, 3), "obstacles_in_reach": in_reach}
+
+
+def _min_x(body: Body) -> float:
+    if body.radius_m > 0:
+        return body.centre[0] - body.radius_m
+    return float(body.corners()[:, 0].min())

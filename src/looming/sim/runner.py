@@ -76,6 +76,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
     (steps_per_frame,) = check_rates(d.physics_hz, cam.fps)
     cfg = (config or Config()).copy()
     cfg.decision.cruise_mps = d.speed_mps
+    cfg.decision.hfov_deg = cam.hfov_deg
     pipeline = None if script is not None else Pipeline(cfg, mode)
     rng = np.random.default_rng([setup.seed[0], setup.seed[1], 7])
     camera = CameraModel(cam, rng)

@@ -1,0 +1,112 @@
+"""The gaps strategy: free columns, a gap taken, hover-and-turn, the course regained."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from looming.config import Config, DecisionConfig, build
+from looming.control.gaps import GapController, column_threat, free_runs
+from looming.control.policy import Controller, make_controller, sector_threat
+from looming.types import Command, Obstacle, Threat
+
+W = 640  # px, 90 degrees: f = 320 px
+
+
+def _ob(x0: int, x1: int, threat: float, ttc_s: float = 2.0) -> Obstacle:
+    return Obstacle(bbox_px=(x0, 100, x1 - x0, 120), centre_px=((x0 + x1) / 2, 160),
+                    n_points=30, approaching=True, ttc_s=ttc_s, threat=threat)
+
+
+def _fly(c: GapController, obstacles: list[Obstacle], t0: float, t1: float,
+         dt: float = 1 / 15) -> list:
+    outs, t = [], t0
+    cfg = c.cfg
+    while t < t1:
+        threat = sector_threat(obstacles, W, cfg)
+        outs.append(c.decide(threat, obstacles, W, t))
+        t += dt
+    return outs
+
+
+def test_columns_and_runs() -> None:
+    col = column_threat([_ob(0, 320, 0.9), _ob(480, 560, 0.3)], W, 64)
+    assert col[:32].min() == pytest.approx(0.9) and col[32:48].max() == 0.0
+    assert col[48:56].max() == pytest.approx(0.3)
+    assert free_runs(col >= 0.5) == [(32, 64)]
+
+
+def test_the_strategy_is_chosen_by_name_and_the_thesis_keeps_its_sectors() -> None:
+    assert isinstance(make_controller(DecisionConfig(strategy="sectors")), Controller)
+    assert isinstance(make_controller(DecisionConfig(strategy="gaps")), GapController)
+    assert build("thesis").decision.strategy == "sectors"
+    assert Config().decision.strategy in ("sectors", "gaps")
+
+
+def test_a_wall_with_a_gap_on_the_left_is_taken_and_the_move_is_bounded_by_it() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
+    c = GapController(cfg)
+    # a wall 2 m ahead over the whole right and centre, free left of 20 degrees (x < 204 px)
+    wall = [_ob(204, W, 1.0, ttc_s=2.0)]
+    out = c.decide(sector_threat(wall, W, cfg), wall, W, 0.0)
+    assert out.command is Command.LEFT and out.velocity.vy_mps > 0
+    # the target: the footprint's edge at the wall's edge, 2 m * tan(20 deg + atan(0.3))
+    edge = math.atan((W / 2 - 204) / 320.0)
+    want = 2.0 * math.tan(edge + math.atan(0.6 / 2.0))
+    assert c._target_y == pytest.approx(want, rel=0.1)
+    # the wall's edge (0.73 m left of the start, 2 m ahead) moves right in the view as the
+    # drone moves left; it goes forward once at the target with the way clear
+    edge_y = 2.0 * math.tan(edge)
+    outs, t = [], 1 / 15
+    while t < 6.0:
+        x0 = int(W / 2 - 320.0 * (edge_y - c.y_m) / 2.0)
+        view = [_ob(x0, W, 1.0, ttc_s=2.0)] if x0 < W * 0.8 else []
+        outs.append(c.decide(sector_threat(view, W, cfg), view, W, t))
+        t += 1 / 15
+    forward_at = next(i for i, o in enumerate(outs) if o.command is Command.FORWARD)
+    assert c.y_m < want + 0.4  # bounded by the wall's visible edge, not by time
+    assert forward_at > 0
+
+
+def test_everything_blocked_hovers_then_turns_toward_the_course() -> None:
+    cfg = DecisionConfig(strategy="gaps", stop_hover_s=0.5, scan_yaw_rate_radps=0.5)
+    c = GapController(cfg)
+    full = [_ob(0, W, 1.0)]
+    outs = _fly(c, full, 0.0, 0.4)
+    assert all(o.command is Command.STOP for o in outs)
+    assert all(o.velocity.vx_mps == 0 and o.velocity.vy_mps == 0 for o in outs)
+    assert all(o.velocity.yaw_rate_radps == 0 for o in outs)  # hovering first
+    outs = _fly(c, full, 0.4, 1.5)
+    assert outs[-1].command is Command.STOP and abs(outs[-1].velocity.yaw_rate_radps) > 0.4
+    assert c.yaw_rad != 0.0
+    # the view opens: it turns on until what blocked it is at the view's edge (45 degrees), then
+    # flies along its new heading; past the obstacle, it turns back to the course
+    outs = _fly(c, [], 1.5, 20.0)
+    go = next(i for i, o in enumerate(outs) if o.command is Command.FORWARD)
+    assert outs[go].velocity.vx_mps > 0 and outs[go].velocity.yaw_rate_radps == 0.0
+    assert all(o.command is Command.STOP for o in outs[:go])
+    assert abs(c.yaw_rad) < math.radians(3.0)
+
+
+def test_back_to_the_course_once_past_the_obstacle() -> None:
+    cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4)
+    c = GapController(cfg)
+    tree = [_ob(300, 380, 1.0, ttc_s=2.0)]  # narrow, just right of the centre
+    _fly(c, tree, 0.0, 0.3)
+    assert c.state is Command.LEFT
+    _fly(c, [], 0.3, 3.0)
+    y_max = c.y_m
+    assert 0.5 < y_max < 2.0
+    # forward at cruise; no return before the obstacle's distance and depth are flown
+    outs = _fly(c, [], 3.0, 4.0)
+    assert all(o.command is Command.FORWARD and o.velocity.vy_mps == 0 for o in outs[:5])
+    outs = _fly(c, [], 4.0, 12.0)
+    assert any(o.velocity.vy_mps < 0 for o in outs)  # sliding back right, toward y = 0
+    assert abs(c.y_m) < 0.15
+    # ... unless the side it would slide to is threatened
+    c2 = GapController(cfg)
+    _fly(c2, tree, 0.0, 0.3)
+    _fly(c2, [], 0.3, 7.0)
+    blocked_right = c2.decide(Threat(0.0, 0.0, 0.9), [], W, 7.0)
+    assert blocked_right.velocity.vy_mps == 0.0
