@@ -213,3 +213,27 @@ def test_shadows_darken_the_ground_and_moving_obstacles_move_in_the_image() -> N
         before, after = r.render(0.0, 0.0, 1.0, 0.0, t_s=0.0), r.render(0.0, 0.0, 1.0, 0.0, t_s=2.0)
     centre = (slice(30, 60), slice(70, 90))
     assert np.abs(after[centre].astype(float) - before[centre]).mean() > 20
+
+
+def test_the_table_of_every_scenario_sums_the_new_worlds() -> None:
+    from looming.sim.experiments import _costs, table_markdown
+
+    def run(success: bool, detour: float, false: int) -> dict:
+        return {"success": success, "end": "goal" if success else "collision",
+                "obstacles_avoided": int(success), "obstacles_total": 1, "obstacles_in_reach": 1,
+                "detour_m": detour, "false_avoidances": false, "avoidances": false + 1,
+                "distance_m": 20.0}
+
+    rows = []
+    for name, rs in (("street", [run(True, 0.5, 1), run(True, 1.5, 0)]),
+                     ("wall-gap", [run(False, 3.0, 0), run(True, 4.0, 0)])):
+        rows.append({"experiment": name, "mode": "proposed", "runs": len(rs),
+                     "obstacles_avoided": sum(r["obstacles_avoided"] for r in rs),
+                     "obstacles_total": len(rs),
+                     "collisions": sum(r["end"] == "collision" for r in rs), "timeouts": 0,
+                     **_costs(rs)})
+    assert rows[0]["median_detour_m"] == pytest.approx(1.0)
+    assert rows[0]["false_per_100m"] == pytest.approx(2.5)
+    text = table_markdown({"table": rows})
+    assert "| street | proposed | 2 | 100 % | 2/2 | 0 | 0 | 1.00 | 1 | 2.5 |" in text
+    assert "| **all new worlds** | proposed | 4 | 75 % | 3/4 | 1 |" in text
