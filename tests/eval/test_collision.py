@@ -55,7 +55,7 @@ def test_evaluation_resets_at_a_gap_and_writes_the_overall_metrics(tmp_path, wri
     labels = ([0] * 8 + [1] * 4) * 2
     write_sequence(tmp_path / "data" / "a", numbers, labels)
     write_sequence(tmp_path / "data" / "b", list(range(1, 13)), labels[:12], seed=5)
-    rep = evaluate_collision(tmp_path / "data", fps=10.0)
+    rep = evaluate_collision(tmp_path / "data", fps=10.0, gap="reset")
     rep.write(tmp_path / "out")
     data = json.loads((tmp_path / "out" / "collision.json").read_text())
     assert set(data["sequences"]) == {"a", "b"}
@@ -109,3 +109,114 @@ def test_the_elapsed_baseline_ranks_frames_by_their_position_in_each_sequence():
     d = scores_of(np.zeros(6), np.zeros(6), np.zeros(6, bool), labels, lengths=[4, 2])
     # positions 0, .25, .5, .75 | 0, .5: the positives (.5, .75, .5) all rank above (0, .25, 0)
     assert d["auc_elapsed"] == 1.0
+
+
+def test_several_dataset_folders_are_pooled_and_named_dataset_slash_sequence(tmp_path,
+                                                                             write_sequence):
+    write_sequence(tmp_path / "ds1" / "a", list(range(1, 13)), [0] * 8 + [1] * 4)
+    write_sequence(tmp_path / "ds2" / "a", list(range(1, 11)), [0] * 10, seed=3)
+    write_sequence(tmp_path / "one", list(range(1, 9)), [0] * 6 + [1] * 2, seed=7)
+    rep = evaluate_collision([tmp_path / "ds1", tmp_path / "ds2", tmp_path / "one"], fps=10.0,
+                             clear_s=0.2, onsets=False)
+    assert list(rep.data["sequences"]) == ["ds1/a", "ds2/a", "one"]
+    o = rep.overall
+    assert o["frames"] == 30 and o["events"] == 2
+    seqs = rep.data["sequences"]
+    # clear frames: label 0 more than 0.2 s (2 frames) before contact (frames 1-6 of ds1/a,
+    # contact at 9; 1-4 of one, contact at 7), all of the ride
+    assert seqs["ds1/a"]["clear_frames"] == 6 and seqs["ds2/a"]["clear_frames"] == 10
+    assert seqs["one"]["clear_frames"] == 4
+    assert o["clear_frames"] == 20
+    assert o["false_alarm_frames"] == sum(d["false_alarm_frames"] for d in seqs.values())
+    for key in ("events", "warned", "lead_s_median", "false_alarm_rate"):
+        assert key in o and all(key in d for d in seqs.values())
+    assert "ds1/a" in rep.text() and "What a pilot needs" in rep.text()
+
+
+def test_a_sequence_given_twice_is_refused(tmp_path, write_sequence):
+    write_sequence(tmp_path / "ds" / "a", [1, 2, 3], [0, 0, 1])
+    with pytest.raises(DatasetError, match="given twice"):
+        evaluate_collision([tmp_path / "ds", tmp_path / "ds"])
+
+
+def test_bad_gap_and_clear_window_are_one_sentence(tmp_path, write_sequence):
+    write_sequence(tmp_path / "s", [1, 2, 3], [0, 0, 1])
+    with pytest.raises(DatasetError, match="--gap must be one of reset, carry"):
+        evaluate_collision(tmp_path / "s", gap="skip")
+    with pytest.raises(DatasetError, match="--clear-s"):
+        evaluate_collision(tmp_path / "s", clear_s=-1.0)
+
+
+def test_carry_keeps_the_state_across_a_gap(tmp_path, write_sequence):
+    write_sequence(tmp_path / "s", list(range(1, 11)) + list(range(15, 21)), [0] * 12 + [1] * 4)
+    reset = evaluate_collision(tmp_path / "s", gap="reset", onsets=False)
+    carry = evaluate_collision(tmp_path / "s", gap="carry", onsets=False)
+    assert reset.data["frames"]["s"]["resets_at"] == [10]
+    assert carry.data["frames"]["s"]["resets_at"] == []
+    assert reset.data["gap"] == "reset" and carry.data["gap"] == "carry"
+    assert reset.data["sequences"]["s"]["gaps"] == 1
+    assert evaluate_collision(tmp_path / "s", onsets=False).data["gap"] == "carry"  # default
+
+
+def test_every_alarm_onset_gets_a_picture_and_each_sequence_a_contact_sheet(tmp_path,
+                                                                           write_sequence):
+    import cv2
+
+    write_sequence(tmp_path / "ds" / "a", list(range(1, 31)), [0] * 20 + [1] * 10)
+    write_sequence(tmp_path / "ds" / "b", list(range(1, 31)), [0] * 20 + [1] * 10, seed=4)
+    rep = evaluate_collision(tmp_path / "ds", fps=10.0)
+    onsets = rep.data["onsets"]
+    alarms = {name: np.array(f["alarm"], bool) for name, f in rep.data["frames"].items()}
+    # the growing object makes the pipeline alarm: the test needs onsets to check
+    assert sum(len(v) for v in onsets.values()) >= 1
+    for name, alarm in alarms.items():
+        starts = np.flatnonzero(alarm & ~np.concatenate(([False], alarm[:-1])))
+        frames = np.array(rep.data["frames"][name]["frame"])
+        assert [o["frame"] for o in onsets[name]] == frames[starts].tolist()
+        assert rep.data["sequences"][name]["onsets"] == len(starts)
+    # a stale picture from an earlier run is removed
+    (tmp_path / "out" / "onsets").mkdir(parents=True)
+    cv2.imwrite(str(tmp_path / "out" / "onsets" / "a_frame_00099.png"), np.zeros((4, 4), np.uint8))
+    written = rep.write(tmp_path / "out")
+    folder = tmp_path / "out" / "onsets"
+    assert folder in written
+    expected = {f"{name}_frame_{o['frame']:05d}.png" for name, v in onsets.items() for o in v}
+    expected |= {f"{name}_sheet.png" for name, v in onsets.items() if v}
+    assert {p.name for p in folder.iterdir()} == expected
+    for name, v in onsets.items():
+        for o in v:
+            img = cv2.imread(str(folder / f"{name}_frame_{o['frame']:05d}.png"))
+            assert img.shape[1] == 128 and img.shape[0] > 96  # the frame plus its caption
+            # an onset names its cause, and a box it names lies in the frame
+            assert o["cause"] != "none"
+            for box in o["boxes"]:
+                x, y, w, h = box["bbox"]
+                assert 0 <= x < 128 and 0 <= y < 96 and box["centre_share"] >= 0.5
+    md = (tmp_path / "out" / "collision.md").read_text()
+    assert all(f"onsets/{name}_sheet.png" in md for name, v in onsets.items() if v)
+
+
+def test_no_onsets_writes_no_pictures(tmp_path, write_sequence):
+    write_sequence(tmp_path / "s", list(range(1, 31)), [0] * 20 + [1] * 10)
+    rep = evaluate_collision(tmp_path / "s", onsets=False)
+    rep.write(tmp_path / "out")
+    assert not (tmp_path / "out" / "onsets").exists()
+    # the onsets and their causes are still in the JSON
+    assert len(rep.data["onsets"]["s"]) == rep.data["sequences"]["s"]["onsets"] >= 1
+    assert all(o["cause"] != "none" for o in rep.data["onsets"]["s"])
+
+
+def test_real_data_pooled_pilot_metrics(shared_data):
+    roots = [shared_data("dronet-zurich-bicycle"), shared_data("pulp-himax-collision")]
+    rep = evaluate_collision(roots, fps=10.0, onsets=False)
+    o = rep.overall
+    assert o["frames"] == 849 + 116
+    # three bicycle approaches, two PULP ones; GOPR0200 is a ride without a collision
+    assert o["events"] == 5
+    assert rep.data["sequences"]["dronet-zurich-bicycle/GOPR0200"]["events"] == 0
+    assert rep.data["sequences"]["dronet-zurich-bicycle/GOPR0200"]["clear_frames"] == 110
+    # each approach sequence of the bicycle set has one gap, right after its first label 1
+    for name in ("DSCN2571", "GOPR0255", "GOPR0366"):
+        d = rep.data["sequences"][f"dronet-zurich-bicycle/{name}"]
+        assert d["gaps"] == 1
+    assert 0 <= o["warned"] <= 5 and 0.0 <= o["false_alarm_rate"] <= 1.0

@@ -36,11 +36,22 @@ def register(p: argparse.ArgumentParser) -> None:
                     help="a point is correct within this endpoint error (default 1 px)")
     _common(tr)
     co = sub.add_parser("collision", help="threat score and decision against DroNet collision "
-                        "labels (ROC AUC, precision, recall, F1, accuracy, warning lead)")
-    co.add_argument("dir", metavar="DIR", help="folder of sequences (frame_N.pgm + labels.txt), or "
-                    "one sequence")
+                        "labels: approaches warned and their lead, false-alarm rate on clear "
+                        "frames, ROC AUC, precision, recall, F1, accuracy; a picture of every "
+                        "alarm onset")
+    co.add_argument("dir", metavar="DIR", nargs="+", help="folder of sequences (frame_N.pgm + "
+                    "labels.txt), or one sequence; several are pooled (named DIR/sequence)")
     co.add_argument("--fps", type=float, default=10.0,
                     help="frame rate of the sequences, sets the frame times (default 10)")
+    co.add_argument("--clear-s", type=float, default=3.0, metavar="S",
+                    help="frames with label 0 more than S seconds before the first label 1 are "
+                    "clear: the false-alarm rate is over them (default 3)")
+    co.add_argument("--gap", choices=("carry", "reset"), default="carry",
+                    help="at a gap in the frame numbers, carry the pipeline's and the contact "
+                    "clock's state on (a jump in time, as looming run does) or reset them "
+                    "(default carry, docs/eval.md)")
+    co.add_argument("--no-onsets", action="store_true",
+                    help="do not write the onset pictures (OUT/onsets/)")
     _common(co)
     sp = sub.add_parser("speed", help="frame rate against tracked features (thesis Fig. 5.8); "
                         "mode defaults to no-foreground so the corner budget, not the mask, sets "
@@ -75,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     elif args.evaluation == "collision":
         from looming.eval.collision import evaluate_collision
 
-        rep = evaluate_collision(args.dir, cfg, mode, fps=args.fps, progress=progress)
+        rep = evaluate_collision(args.dir, cfg, mode, fps=args.fps, progress=progress,
+                                 clear_s=args.clear_s, gap=args.gap, onsets=not args.no_onsets)
     else:
         from looming.eval.speed import DEFAULT_BUDGETS, evaluate_speed
 

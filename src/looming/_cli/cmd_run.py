@@ -19,6 +19,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
+    p.add_argument("--fps", type=float, default=None, metavar="F",
+                   help="frame rate of an image folder (default 30): image N is at "
+                   "(N - first N) / F s, as in `looming eval collision --fps`")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
         raise LoomingError("--max-frames must be at least 1")
     cfg, mode = config_from_args(args)
     pipeline = Pipeline(cfg, mode)
-    source = open_source(args.source, topic=args.topic)
+    source = open_source(args.source, topic=args.topic, fps=args.fps)
     total = source.length
     if args.max_frames is not None and total is not None:
         total = min(total, args.max_frames)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import re
 import threading
 import time
@@ -85,11 +86,19 @@ class VideoFileSource(Source):
 
 
 class ImageFolderSource(Source):
-    """A folder of images in natural order (frame_2 before frame_10)."""
+    """A folder of images in natural order (frame_2 before frame_10), ``fps`` frames a second.
+
+    When every file name carries a number and the numbers rise strictly (``frame_1.pgm``,
+    ``frame_2.pgm``, ...), the image numbered ``N`` is at ``(N - N_first) / fps`` s, so frames
+    a dataset left out show as a jump in time; otherwise the ``i``-th image is at ``i / fps``.
+    """
 
     def __init__(self, path: str | Path, fps: float = 30.0) -> None:
         self.path = Path(path)
         self.name = self.path.name
+        if not (fps > 0 and math.isfinite(fps)):
+            raise SourceError(f"the frame rate of an image folder must be a positive number, "
+                              f"got {fps}")
         if not self.path.is_dir():
             raise SourceError(f"image folder not found: {self.path}")
         self.files = sorted(
@@ -102,13 +111,21 @@ class ImageFolderSource(Source):
             )
         self.fps: float = fps
         self.length = len(self.files)
+        numbers = [frame_number(p) for p in self.files]
+        steps = [b - a for a, b in zip(numbers, numbers[1:], strict=False)
+                 if a is not None and b is not None]
+        #: the images' frame numbers, when they rise strictly (else ``None``: times by position)
+        self.numbers: list[int] | None = (
+            [n for n in numbers if n is not None]
+            if None not in numbers and all(d > 0 for d in steps) else None)
 
     def frames(self) -> Iterator[Frame]:
         for index, path in enumerate(self.files):
             image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
             if image is not None:
                 image = _to_uint8_bgr_or_grey(image)
-            yield Frame(image, index / self.fps, index)
+            k = index if self.numbers is None else self.numbers[index] - self.numbers[0]
+            yield Frame(image, k / self.fps, index)
 
 
 def _to_uint8_bgr_or_grey(image: np.ndarray) -> np.ndarray:
@@ -207,7 +224,13 @@ def open_source(spec: str, **kwargs: object) -> Source:
     """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
     stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
     bag / MCAP file (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
-    camera, made in code)."""
+    camera, made in code). ``fps=`` sets an image folder's frame rate (default 30); it is
+    refused for the others, which carry their own times."""
+    path = Path(spec)
+    fps = kwargs.get("fps")
+    if fps is not None and not (path.is_dir() and not _is_ros2_bag_dir(path)):
+        raise SourceError(f"--fps sets the frame rate of an image folder; {spec} is not one "
+                          "(a video, camera or bag carries its own times)")
     if spec == "synthetic" or spec.startswith("synthetic:"):
         from looming.synthetic import ApproachScene, SyntheticSource
 
@@ -218,9 +241,8 @@ def open_source(spec: str, **kwargs: object) -> Source:
         return CameraSource(int(dev) if dev.isdigit() else dev)
     if re.match(r"^(rtsp|rtsps|rtmp|http|https|udp|tcp|srt)://", spec):
         return CameraSource(spec)  # a network stream (a drone's video), read by FFmpeg, live
-    path = Path(spec)
     if path.is_dir() and not _is_ros2_bag_dir(path):
-        return ImageFolderSource(path)
+        return ImageFolderSource(path, fps=float(fps) if fps is not None else 30.0)  # type: ignore[arg-type]
     if path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir() and _is_ros2_bag_dir(path)):
         from looming.sources.bag import BagSource  # optional: rosbags
 

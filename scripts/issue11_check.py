@@ -1,0 +1,176 @@
+"""Issue 11's goals and "keep the rest" checks in one command (docs/eval.md, "Issue 11 in one
+command").
+
+    .venv/bin/python scripts/issue11_check.py [--set stage.key=value ...] [--config FILE]
+        [--fps 10] [--out issue11-out] [--bench] [--closed-loop]
+
+1. ``looming eval collision`` pooled over dronet-zurich-bicycle and pulp-himax-collision at
+   ``--fps`` (10): the per-sequence pilot table, then the goals: an alarm before every approach,
+   a median lead of at least 0.5 s, false alarms on at most 5 % of clear frames, frame F1 of at
+   least 0.90. The report, the onset pictures and contact sheets go to ``--out``.
+2. The bottle clip (``looming run ../shared/data/looming-bottle/approach_bottle_1.mp4``): the
+   first avoidance command by frame 40.
+3. ``--bench``: ``looming bench --input bikes --size 640x360`` on one thread: at most 8 ms
+   median and 16 ms p99 (a shared machine inflates both: ``--passes 3`` takes each frame's
+   fastest of three passes as well).
+4. ``--closed-loop``: ``scripts/closed_loop.py`` on six seeds (90 flights, 150 obstacles; about
+   15-25 minutes on two cores): at least 146 avoided. It takes ``--set`` overrides, not
+   ``--config``.
+
+Prints PASS/FAIL per goal; the exit status is 1 when any checked goal fails. The data folder is
+``../shared/data`` beside the repository, or ``LOOMING_DATA``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("LOOMING_DATA", ROOT.parent / "shared" / "data"))
+DATASETS = ("dronet-zurich-bicycle", "pulp-himax-collision")
+BOTTLE = "looming-bottle/approach_bottle_1.mp4"
+BOTTLE_BY_FRAME = 40
+BENCH_MEDIAN_MS, BENCH_P99_MS = 8.0, 16.0
+CLOSED_LOOP_MIN = 146
+LEAD_MIN_S, FALSE_ALARM_MAX, F1_MIN = 0.5, 0.05, 0.90
+
+
+def _line(ok: bool, what: str, value: str) -> str:
+    return f"{'PASS' if ok else 'FAIL'}  {what}: {value}"
+
+
+def check_collision(args: argparse.Namespace, cfg, mode) -> list[tuple[bool, str]]:  # type: ignore[no-untyped-def]
+    from looming.eval.collision import evaluate_collision
+
+    roots = [DATA / d for d in DATASETS]
+    rep = evaluate_collision(roots, cfg, mode, fps=args.fps, progress=True,
+                             clear_s=args.clear_s, gap=args.gap)
+    rep.write(args.out)
+    heading, text = rep.sections[0]
+    print(f"\n{heading}\n{text}\n")
+    o = rep.overall
+    lead = o["lead_s_median"]
+    fa = o["false_alarm_rate"]
+    return [
+        (o["warned"] == o["events"], _line(o["warned"] == o["events"],
+         "an alarm before every approach", f"{o['warned']} of {o['events']} warned "
+         f"({o['late']} late, {o['missed']} missed)")),
+        (lead is not None and lead >= LEAD_MIN_S, _line(lead is not None and lead >= LEAD_MIN_S,
+         f"median lead >= {LEAD_MIN_S} s", "missed" if lead is None else f"{lead:.2f} s")),
+        (fa is not None and fa <= FALSE_ALARM_MAX, _line(fa is not None and fa <= FALSE_ALARM_MAX,
+         f"false alarms <= {FALSE_ALARM_MAX:.0%} of clear frames",
+         f"{fa:.1%} ({o['false_alarm_frames']} of {o['clear_frames']})")),
+        (o["f1"] is not None and o["f1"] >= F1_MIN, _line(o["f1"] is not None and o["f1"] >= F1_MIN,
+         f"frame F1 >= {F1_MIN}", f"{o['f1']:.3f} (always-alarm {o['f1_always_alarm']:.3f})")),
+    ]
+
+
+def check_bottle(cfg, mode) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
+    from looming import runner
+    from looming.perception.pipeline import Pipeline
+    from looming.sources.files import open_source
+
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = runner.run(Pipeline(cfg, mode), open_source(str(DATA / BOTTLE)), tmp,
+                             video=False)
+    av = summary["first_avoid"]
+    ok = av is not None and av["frame"] <= BOTTLE_BY_FRAME
+    return ok, _line(ok, f"bottle clip: first avoidance by frame {BOTTLE_BY_FRAME}",
+                     "none" if av is None else f"frame {av['frame']} ({av['command']})")
+
+
+def _config_args(args: argparse.Namespace) -> list[str]:
+    out = ["--mode", args.mode]
+    if args.config:
+        out += ["--config", args.config]
+    for o in args.overrides:
+        out += ["--set", o]
+    return out
+
+
+def check_bench(args: argparse.Namespace) -> list[tuple[bool, str]]:
+    cmd = [sys.executable, "-m", "looming", "bench", "--input", "bikes", "--size", "640x360",
+           "--threads", "1", "--json", "--no-progress", "--passes", str(args.passes),
+           *_config_args(args)]
+    print("$", " ".join(cmd), flush=True)
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        return [(False, _line(False, "bench", out.stderr.strip() or "failed"))]
+    rec = json.loads(out.stdout.strip().splitlines()[-1])
+    t = rec["total"]
+    res = [(t["median_ms"] <= BENCH_MEDIAN_MS and t["p99_ms"] <= BENCH_P99_MS,
+            _line(t["median_ms"] <= BENCH_MEDIAN_MS and t["p99_ms"] <= BENCH_P99_MS,
+                  f"bench bikes 640x360, 1 thread: median <= {BENCH_MEDIAN_MS:g} ms, p99 <= "
+                  f"{BENCH_P99_MS:g} ms", f"{t['median_ms']:.2f} ms, p99 {t['p99_ms']:.1f} ms"))]
+    fast = rec.get("total_fastest")
+    if fast:
+        res.append((True, f"      each frame's fastest of {args.passes} passes: median "
+                          f"{fast['median_ms']:.2f} ms, p99 {fast['p99_ms']:.1f} ms"))
+    return res
+
+
+def check_closed_loop(args: argparse.Namespace) -> tuple[bool, str]:
+    env = dict(os.environ, SEEDS="d,7,3,11,5,13", RUNS="5")
+    cmd = [sys.executable, str(ROOT / "scripts" / "closed_loop.py"), *args.overrides]
+    print("$ SEEDS=d,7,3,11,5,13 RUNS=5", " ".join(cmd), flush=True)
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    print(out.stdout, end="")
+    m = re.search(r"total (\d+) / (\d+)", out.stdout)
+    if out.returncode != 0 or m is None:
+        return False, _line(False, "closed loop", out.stderr.strip()[-300:] or "failed")
+    avoided, total = int(m.group(1)), int(m.group(2))
+    ok = avoided >= CLOSED_LOOP_MIN
+    return ok, _line(ok, f"closed loop, six seeds: >= {CLOSED_LOOP_MIN} avoided",
+                     f"{avoided} of {total}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--mode", default="proposed")
+    p.add_argument("--config", metavar="FILE.toml", help="a TOML file or a preset (thesis)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="STAGE.KEY=VALUE", help="override one parameter (repeatable)")
+    p.add_argument("--fps", type=float, default=10.0, help="frame rate of the sequences (10)")
+    p.add_argument("--clear-s", type=float, default=3.0, help="clear window, s (3)")
+    p.add_argument("--gap", choices=("carry", "reset"), default="carry",
+                   help="state at a gap in the frame numbers (carry)")
+    p.add_argument("--out", default="issue11-out", help="report folder (issue11-out)")
+    p.add_argument("--bench", action="store_true", help="also the bench line")
+    p.add_argument("--passes", type=int, default=3, help="bench passes (3)")
+    p.add_argument("--closed-loop", action="store_true",
+                   help="also the simulator closed loop (six seeds, long)")
+    args = p.parse_args(argv)
+
+    from looming.config import Mode, build
+    from looming.errors import LoomingError
+
+    try:
+        cfg = build(args.config, args.overrides)
+        mode = Mode.parse(args.mode)
+        for d in DATASETS:
+            if not (DATA / d).is_dir():
+                raise LoomingError(f"{DATA / d} not found: set LOOMING_DATA to the data folder")
+        results = check_collision(args, cfg, mode)
+        results.append(check_bottle(cfg, mode))
+        if args.bench:
+            results += check_bench(args)
+        if args.closed_loop:
+            results.append(check_closed_loop(args))
+    except LoomingError as exc:
+        print(f"issue11_check: error: {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(line for _, line in results))
+    print(f"(report, onset pictures and contact sheets in {args.out}/)")
+    return 0 if all(ok for ok, _ in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
