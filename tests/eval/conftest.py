@@ -105,3 +105,12 @@ def _write_sequence(folder: Path, numbers: list[int], labels: list[int], seed: i
         img[y0 : y0 + crop.shape[0], x0 : x0 + crop.shape[1]] = crop
         cv2.imwrite(str(folder / f"frame_{n}.pgm"), img)
     (folder / "labels.txt").write_text("\n".join(str(v) for v in labels))
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():  # type: ignore[no-untyped-def]
+    """Reports that a test does not write keep their matplotlib figures open: close them."""
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")

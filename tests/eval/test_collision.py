@@ -220,3 +220,21 @@ def test_real_data_pooled_pilot_metrics(shared_data):
         d = rep.data["sequences"][f"dronet-zurich-bicycle/{name}"]
         assert d["gaps"] == 1
     assert 0 <= o["warned"] <= 5 and 0.0 <= o["false_alarm_rate"] <= 1.0
+
+
+def test_the_cli_pools_several_folders_with_its_options(tmp_path, write_sequence, capsys):
+    from looming._cli.main import main
+
+    write_sequence(tmp_path / "ds1" / "a", list(range(1, 13)), [0] * 8 + [1] * 4)
+    write_sequence(tmp_path / "ds2" / "b", list(range(1, 11)), [0] * 10, seed=3)
+    out = tmp_path / "out"
+    assert main(["eval", "collision", str(tmp_path / "ds1"), str(tmp_path / "ds2"), "--fps", "5",
+                 "--clear-s", "1", "--gap", "reset", "--no-onsets", "--out", str(out),
+                 "--no-progress"]) == 0
+    data = json.loads((out / "collision.json").read_text())
+    assert list(data["sequences"]) == ["ds1/a", "ds2/b"]
+    assert (data["fps"], data["clear_s"], data["gap"]) == (5.0, 1.0, "reset")
+    # contact at frame 9, 5 fps, 1 s: frames 1-3 are clear
+    assert data["sequences"]["ds1/a"]["clear_frames"] == 3
+    assert "What a pilot needs (5 fps" in capsys.readouterr().out
+    assert not (out / "onsets").exists()

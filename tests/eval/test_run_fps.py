@@ -45,14 +45,31 @@ def test_run_and_eval_agree_at_one_frame_rate(tmp_path, write_sequence):
     assert a["commands"] != b["commands"] or a["first_avoid"] != b["first_avoid"]
 
 
-@pytest.mark.parametrize("args,message", [
-    (["run", "synthetic", "--fps", "10"], "--fps sets the frame rate of an image folder"),
-    (["run", "FOLDER", "--fps", "0"], "positive number"),
-    (["run", "FOLDER", "--fps", "nan"], "positive number"),
-], ids=["not-a-folder", "zero", "nan"])
-def test_bad_fps_is_one_sentence(args, message, tmp_path, write_sequence, capsys):
-    write_sequence(tmp_path / "s", [1, 2, 3], [0, 0, 0])
-    args = [str(tmp_path / "s") if a == "FOLDER" else a for a in args]
-    assert main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+def test_fps_on_a_source_that_is_no_image_folder_is_one_sentence(capsys, tmp_path):
+    assert main(["run", "synthetic", "--fps", "10", "--out", str(tmp_path / "o"),
+                 "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and message in err[0]
+    assert len(err) == 1 and "--fps sets the frame rate of an image folder" in err[0]
+
+
+@pytest.mark.parametrize("bad", ["0", "nan", "-5", "inf"])
+@pytest.mark.parametrize("command", ["run", "eval"])
+def test_a_bad_fps_is_refused_with_its_range(bad, command, tmp_path, write_sequence, capsys):
+    write_sequence(tmp_path / "s", [1, 2, 3], [0, 0, 0])
+    head = ["run", str(tmp_path / "s")] if command == "run" else ["eval", "collision",
+                                                                  str(tmp_path / "s")]
+    with pytest.raises(SystemExit) as info:
+        main([*head, "--fps", bad, "--out", str(tmp_path / "o"), "--no-progress"])
+    assert info.value.code == 2
+    assert f"argument --fps: must be a number in [0.1, 1000] fps, got {bad}" in \
+        capsys.readouterr().err
+
+
+def test_the_folder_source_refuses_a_bad_rate_from_library_callers(tmp_path, write_sequence):
+    from looming.errors import SourceError
+    from looming.sources.files import ImageFolderSource
+
+    write_sequence(tmp_path / "s", [1, 2, 3], [0, 0, 0])
+    for bad in (0.0, float("nan"), -1.0):
+        with pytest.raises(SourceError, match="positive number"):
+            ImageFolderSource(tmp_path / "s", fps=bad)

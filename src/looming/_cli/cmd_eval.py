@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, number
 
 ORDER = 40
 HELP = "evaluate on labelled footage: foreground (CDnet), tracking (Middlebury), collision, speed"
@@ -41,9 +41,9 @@ def register(p: argparse.ArgumentParser) -> None:
                         "alarm onset")
     co.add_argument("dir", metavar="DIR", nargs="+", help="folder of sequences (frame_N.pgm + "
                     "labels.txt), or one sequence; several are pooled (named DIR/sequence)")
-    co.add_argument("--fps", type=float, default=10.0,
+    co.add_argument("--fps", type=number(0.1, 1000.0, unit="fps"), default=10.0,
                     help="frame rate of the sequences, sets the frame times (default 10)")
-    co.add_argument("--clear-s", type=float, default=3.0, metavar="S",
+    co.add_argument("--clear-s", type=number(0.0, 600.0, unit="s"), default=3.0, metavar="S",
                     help="frames with label 0 more than S seconds before the first label 1 are "
                     "clear: the false-alarm rate is over them (default 3)")
     co.add_argument("--gap", choices=("carry", "reset"), default="carry",

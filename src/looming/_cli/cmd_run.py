@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, number
 
 ORDER = 10
 HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) or ROS bag"
@@ -19,7 +19,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
-    p.add_argument("--fps", type=float, default=None, metavar="F",
+    p.add_argument("--fps", type=number(0.1, 1000.0, unit="fps"), default=None, metavar="F",
                    help="frame rate of an image folder (default 30): image N is at "
                    "(N - first N) / F s, as in `looming eval collision --fps`")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
