@@ -61,7 +61,8 @@ def check_collision(args: argparse.Namespace, cfg, mode) -> list[tuple[bool, str
     return [
         (o["warned"] == o["events"], _line(o["warned"] == o["events"],
          "an alarm before every approach", f"{o['warned']} of {o['events']} warned "
-         f"({o['late']} late, {o['missed']} missed)")),
+         f"({o['late']} late, {o['missed']} missed; {o['warned_onset_clear']} of the warnings "
+         "on since clear flight)")),
         (lead is not None and lead >= LEAD_MIN_S, _line(lead is not None and lead >= LEAD_MIN_S,
          f"median lead >= {LEAD_MIN_S} s", "missed" if lead is None else f"{lead:.2f} s")),
         (fa is not None and fa <= FALSE_ALARM_MAX, _line(fa is not None and fa <= FALSE_ALARM_MAX,

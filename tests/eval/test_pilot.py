@@ -94,6 +94,9 @@ def test_pooled_counts_events_and_the_median_lead_counts_misses_as_minus_infinit
     ]
     p = pool(seqs, 10.0)
     assert (p["events"], p["warned"], p["late"], p["missed"]) == (3, 1, 1, 1)
+    assert p["warned_onset_clear"] == 0
+    early = sequence_metrics(b("00001111111111111111"), LABELS, NUMBERS, 10.0, 0.5)
+    assert pool([early, seqs[0]], 10.0)["warned_onset_clear"] == 1
     # leads 0.3, -0.1, -inf: the median is the late one
     assert p["lead_s_median"] == pytest.approx(-0.1)
     assert p["lead_s_median_warned"] == pytest.approx(0.3)

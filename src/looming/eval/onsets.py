@@ -151,7 +151,8 @@ def contact_sheet(title: str, images: list[np.ndarray], columns: int = SHEET_COL
     cols = max(1, min(columns, len(shown)))
     rows = math.ceil(len(shown) / cols)
     gap = 4
-    sheet = np.full((28 + rows * (ch + gap), max(cols * (cw + gap), 400), 3), 40, np.uint8)
+    title_w = cv2.getTextSize(title, cv2.FONT_HERSHEY_SIMPLEX, 0.55, 1)[0][0] + 12
+    sheet = np.full((28 + rows * (ch + gap), max(cols * (cw + gap), title_w), 3), 40, np.uint8)
     cv2.putText(sheet, title, (6, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WHITE, 1, cv2.LINE_AA)
     for n, im in enumerate(shown):
         r, c = divmod(n, cols)

@@ -22,7 +22,8 @@ decision per frame and ``numbers`` the frame numbers (frame ``N`` is at ``N / fp
   clear_s * fps``); every frame of a sequence without a label 1. **false-alarm rate**: the
   fraction of clear frames with the alarm on; **false onsets**: onsets on clear frames.
 
-Pooled (:func:`pool`): events and warned are counted, the false-alarm rate is over all clear
+Pooled (:func:`pool`): events and warned are counted (``warned_onset_clear``: warned with
+the onset on a clear frame), the false-alarm rate is over all clear
 frames, ``lead_s_median`` is the median lead over *all* events, a late one with its negative
 lead and a missed one as minus infinity (so it is ``None`` when half or more are missed), and
 ``lead_s_median_warned`` is the median over the warned events only.
@@ -124,6 +125,7 @@ def pool(per_sequence: list[dict[str, Any]], fps: float) -> dict[str, Any]:
     return {
         "events": len(ev),
         "warned": sum(d["warned"] for d in ev),
+        "warned_onset_clear": sum(1 for d in ev if d["warning_onset_clear"]),
         "late": sum(d["late"] for d in ev),
         "missed": sum(d["missed"] for d in ev),
         "lead_s_median": _median(leads),
