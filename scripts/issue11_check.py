@@ -17,6 +17,10 @@ command").
    15-25 minutes on two cores): at least 146 avoided. It takes ``--set`` overrides, not
    ``--config``.
 
+5. Before -> after per sequence: against ``scripts/issue11_baseline.json`` (main 0d4633e's
+   pipeline, the issue's "before", 10 fps, clear 3 s, gap carry) when the settings match, or
+   against ``--compare OUT/collision.json`` of any earlier run.
+
 Prints PASS/FAIL per goal; the exit status is 1 when any checked goal fails. The data folder is
 ``../shared/data`` beside the repository, or ``LOOMING_DATA``.
 """
@@ -55,6 +59,17 @@ def check_collision(args: argparse.Namespace, cfg, mode) -> list[tuple[bool, str
     rep.write(args.out)
     heading, text = rep.sections[0]
     print(f"\n{heading}\n{text}\n")
+    before_path = Path(args.compare) if args.compare else ROOT / "scripts" / "issue11_baseline.json"
+    if not args.no_compare and before_path.is_file():
+        before = json.loads(before_path.read_text())
+        after = json.loads((Path(args.out) / "collision.json").read_text())  # as written
+        same = all(before.get(k) == rep.data[k] for k in ("fps", "clear_s", "gap"))
+        if args.compare or same:
+            print(f"Before ({before_path.name}: {before.get('about', before.get('mode', ''))}) "
+                  f"-> after (this run)\n{compare(before, after)}\n")
+        else:
+            print(f"(no before -> after: {before_path.name} is at fps {before.get('fps')}, "
+                  f"clear {before.get('clear_s')} s, gap {before.get('gap')}; pass --compare)\n")
     o = rep.overall
     lead = o["lead_s_median"]
     fa = o["false_alarm_rate"]
@@ -71,6 +86,38 @@ def check_collision(args: argparse.Namespace, cfg, mode) -> list[tuple[bool, str
         (o["f1"] is not None and o["f1"] >= F1_MIN, _line(o["f1"] is not None and o["f1"] >= F1_MIN,
          f"frame F1 >= {F1_MIN}", f"{o['f1']:.3f} (always-alarm {o['f1_always_alarm']:.3f})")),
     ]
+
+
+def _cell(d: dict, key: str) -> str:  # type: ignore[type-arg]
+    v = d.get(key)
+    if key == "warned":
+        if not d.get("events"):
+            return "-"
+        if "late" in d and d.get("events") == 1:
+            return "yes" if d["warned"] else "late" if d["late"] else "missed"
+        return f"{v} of {d['events']}"
+    if key == "lead_s" and "lead_s_median" in d and "contact_frame" not in d:
+        v = d["lead_s_median"]
+    if v is None:
+        return "missed" if key == "lead_s" and d.get("events") else "-"
+    return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+
+def compare(before: dict, after: dict) -> str:  # type: ignore[type-arg]
+    """A Markdown table of before -> after per sequence and pooled."""
+    from looming.eval.common import table
+
+    cols = [("warned", "warned"), ("lead_s", "lead s"), ("false_alarm_rate", "false-alarm rate"),
+            ("false_onsets", "false onsets"), ("f1", "F1"), ("auc", "AUC clock")]
+    rows = []
+    names = list(after["sequences"])
+    for name in names + ["overall"]:
+        b = before["overall"] if name == "overall" else before["sequences"].get(name)
+        a = after["overall"] if name == "overall" else after["sequences"][name]
+        if b is None:
+            continue
+        rows.append([name] + [f"{_cell(b, k)} -> {_cell(a, k)}" for k, _ in cols])
+    return table(["sequence"] + [h for _, h in cols], rows)
 
 
 def check_bottle(cfg, mode) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
@@ -144,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gap", choices=("carry", "reset"), default="carry",
                    help="state at a gap in the frame numbers (carry)")
     p.add_argument("--out", default="issue11-out", help="report folder (issue11-out)")
+    p.add_argument("--compare", metavar="COLLISION.json", default=None,
+                   help="before -> after against this earlier collision.json (default: "
+                   "scripts/issue11_baseline.json, main 0d4633e, when the settings match)")
+    p.add_argument("--no-compare", action="store_true", help="no before -> after table")
     p.add_argument("--bench", action="store_true", help="also the bench line")
     p.add_argument("--passes", type=int, default=3, help="bench passes (3)")
     p.add_argument("--closed-loop", action="store_true",
@@ -159,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
         for d in DATASETS:
             if not (DATA / d).is_dir():
                 raise LoomingError(f"{DATA / d} not found: set LOOMING_DATA to the data folder")
+        if args.compare and not Path(args.compare).is_file():
+            raise LoomingError(f"--compare: {args.compare} not found")
         results = check_collision(args, cfg, mode)
         results.append(check_bottle(cfg, mode))
         if args.bench:

@@ -424,16 +424,32 @@ def _report(roots: list[Path], runs: list[SequenceRun], mode: Mode, fps: float,
     )
     fig, axes_list = new_figure(7, 2.2 * len(runs), rows=len(runs))
     for ax, r in zip(axes_list, runs, strict=True):
-        x = np.arange(len(r.score))
+        x = r.seq.numbers  # frame numbers: a gap shows as a jump, onsets match their pictures
+        clear = pilot.clear_frames(r.seq.labels, x, fps, clear_s)
+        ax.fill_between(x, 0, clear.astype(float), step="mid", color="green", alpha=0.08,
+                        label="clear (false alarms counted)")
         ax.fill_between(x, 0, r.seq.labels.astype(float), step="mid", color="red", alpha=0.15,
                         label="label 1")
         ax.plot(x, r.score, label="contact-clock risk", lw=1.2)
         ax.plot(x, r.centre_threat, label="centre threat", lw=0.8, alpha=0.7)
-        ax.plot(x, r.alarm * 0.95, "k.", ms=3, label="alarm")
-        ax.set_ylim(-0.05, 1.05)
-        ax.set_title(r.seq.name, fontsize=9)
-        ax.set_xlabel("frame (order)")
-    axes_list[0].legend(fontsize=7, loc="upper left")
+        ax.plot(x, np.where(r.alarm, 0.95, np.nan), "k.", ms=3, label="alarm")
+        on = np.array([o.index for o in r.onsets], np.int64)
+        if on.size:
+            false_on = clear[on]
+            ax.plot(x[on[false_on]], np.full(int(false_on.sum()), 1.0), "rv", ms=6,
+                    label="false onset")
+            ax.plot(x[on[~false_on]], np.full(int((~false_on).sum()), 1.0), "gv", ms=6,
+                    label="other onset")
+        d = per_seq[r.seq.name]
+        state = (("warned" if d["warned"] else "late" if d["late"] else "missed")
+                 + (f", lead {d['lead_s']:.1f} s" if d["lead_s"] is not None else "")
+                 if d["events"] else "no approach")
+        fa = d["false_alarm_rate"]
+        ax.set_ylim(-0.05, 1.1)
+        ax.set_title(f"{r.seq.name}: {state}; false alarms "
+                     f"{'-' if fa is None else f'{fa:.0%}'} of clear frames", fontsize=9)
+        ax.set_xlabel("frame number")
+    axes_list[0].legend(fontsize=7, loc="upper left", ncol=2)
     fig.tight_layout()
     rep.plot("collision_sequences.png", fig)
     fig, ax = new_figure(4.5, 4.5)
