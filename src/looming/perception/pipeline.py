@@ -19,7 +19,7 @@ import numpy as np
 
 from looming import allocator
 from looming.config import Config, Mode
-from looming.control.policy import (
+from looming.perception.decision import (
     Controller,
     combine,
     lost_track_threat,

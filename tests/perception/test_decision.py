@@ -1,7 +1,7 @@
 import pytest
 
 from looming.config import DecisionConfig
-from looming.control.policy import Controller, obstacle_threat, sector_threat
+from looming.perception.decision import Controller, obstacle_threat, sector_threat
 from looming.types import Command, Obstacle, Threat
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 
 from looming.config import DecisionConfig
-from looming.control.policy import combine, lost_track_threat
+from looming.perception.decision import combine, lost_track_threat
 from looming.types import Threat
 
 
