@@ -9,12 +9,13 @@ from __future__ import annotations
 import cv2
 import pytest
 
-from looming import bench
+from looming import allocator, bench
 
 
 @pytest.fixture(autouse=True, scope="session")
 def one_thread():
     cv2.setNumThreads(1)
+    allocator.tune()  # as the command line does
 
 
 def _input(spec: str, size: tuple[int, int]) -> bench.BenchInput:

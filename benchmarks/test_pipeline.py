@@ -40,7 +40,7 @@ def test_foreground_frame(benchmark, inputs, size):
     fg = Foreground(Config().foreground)
     greys = [cv2.cvtColor(im, cv2.COLOR_BGR2GRAY) for im in data.images]
     frames = itertools.cycle(greys)
-    benchmark.pedantic(lambda: fg.process(next(frames)), rounds=200, iterations=1,
+    benchmark.pedantic(lambda: fg.apply(next(frames)), rounds=200, iterations=1,
                        warmup_rounds=20)
 
 
@@ -52,6 +52,6 @@ def test_features_in_foreground(benchmark, inputs, size):
     pairs = []
     for im in data.images[:120]:
         g = cv2.cvtColor(im, cv2.COLOR_BGR2GRAY)
-        pairs.append((g, fg.process(g)))
+        pairs.append((g, fg.apply(g)))
     frames = itertools.cycle(pairs[20:])
-    benchmark.pedantic(lambda: feats.process(*next(frames)), rounds=200, iterations=1)
+    benchmark.pedantic(lambda: feats.detect(*next(frames)), rounds=200, iterations=1)

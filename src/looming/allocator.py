@@ -10,9 +10,11 @@ depending on what the process had allocated before.
 
 :func:`tune` sets a fixed ``mmap`` threshold of 32 MB and keeps up to 128 MB of freed memory
 in the process, so the buffers are reused from the heap. The resident memory then stays at the
-pipeline's peak instead of shrinking after each frame (tens of MB). :class:`looming.Pipeline`
-calls it when it is created; set ``LOOMING_MALLOC_TUNING=0`` to leave the allocator alone. It
-does nothing outside glibc (macOS, Windows, musl).
+pipeline's peak instead of shrinking after each frame (tens of MB). It changes ``malloc`` for the
+whole process, so the library never calls it on its own: the ``looming`` command line does, before
+it runs a command; a program that embeds :class:`looming.Pipeline` calls it if it wants it. Set
+``LOOMING_MALLOC_TUNING=0`` to leave the allocator alone. It does nothing outside glibc (macOS,
+Windows, musl).
 """
 
 from __future__ import annotations

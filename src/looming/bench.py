@@ -36,7 +36,9 @@ import numpy as np
 
 from looming.config import Config, Mode
 from looming.errors import LoomingError, SourceError
+from looming.perception.features import Features
 from looming.perception.pipeline import STAGES, Pipeline
+from looming.perception.proximity import Proximity
 
 log = logging.getLogger(__name__)
 
@@ -391,11 +393,15 @@ class MemoryResult:
 
 def bookkeeping(pipe: Pipeline) -> dict[str, int]:
     """Sizes of what the pipeline carries from frame to frame (all must stay bounded)."""
+    prox = pipe.stage("proximity")
+    feats = pipe.stage("features")
+    assert isinstance(prox, Proximity) and isinstance(feats, Features)
+    last = pipe._last
     return {
-        "track_history_frames": len(pipe.history._frames),
-        "proximity_history_frames": len(pipe.proximity._history),
-        "carried_points": int(pipe._prev_points.shape[0]),
-        "next_point_id": int(pipe._next_id),
+        "track_history_frames": len(prox.tracks._frames),
+        "proximity_history_frames": len(prox.matcher._history),
+        "carried_points": int(last.next_points.shape[0]) if last is not None else 0,
+        "next_point_id": int(feats._next_id),
     }
 
 

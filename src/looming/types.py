@@ -140,6 +140,7 @@ class Obstacle:
         bbox_px: ``(x, y, w, h)`` in px of the current frame.
         centre_px: ``(x, y)`` in px.
         n_points: tracked points inside.
+        n_near: of them, the points in the near (fast) depth bin.
         near_fraction: fraction of its points in the near (fast) depth bin, in [0, 1].
         near: the depth stage classes it as near.
         scale: best template scale against the baseline frame (1.0 = no expansion); ``nan``
@@ -153,6 +154,7 @@ class Obstacle:
     bbox_px: tuple[int, int, int, int]
     centre_px: tuple[float, float]
     n_points: int
+    n_near: int = 0
     near_fraction: float = 0.0
     near: bool = False
     scale: float = float("nan")

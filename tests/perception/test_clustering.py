@@ -49,10 +49,10 @@ def test_points_at_same_radius_far_apart_do_not_chain():
 
 def test_stage_returns_cluster_means_and_handles_empty():
     stage = Clustering(ClusteringConfig(d_theta_px=5.0, n_theta=2))
-    kept, clusters = stage.process(np.empty((0, 2), np.float32))
+    kept, clusters = stage.cluster(np.empty((0, 2), np.float32))
     assert kept.size == 0 and clusters == ()
     pts = _pts((0, 0), (1, 0), (2, 0), (3, 0))
-    kept, clusters = stage.process(pts)
+    kept, clusters = stage.cluster(pts)
     assert len(clusters) == 1
     np.testing.assert_allclose(clusters[0].mean, [1.5, 0.0])
     assert sorted(kept.tolist()) == [0, 1, 2, 3]

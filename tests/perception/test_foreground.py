@@ -40,7 +40,7 @@ def test_moving_square_is_foreground_static_background_is_not(method):
         frame = bg.copy()
         x = 20 + 3 * i
         frame[40:80, x : x + 30] = patch
-        mask = fg.process(frame)
+        mask = fg.apply(frame)
     assert mask[60, x + 15] == 255, "the moving square must be foreground"
     assert mask[10:30, :].max() == 0, "the static background must not be foreground"
 
@@ -50,7 +50,7 @@ def test_roi_masks_everything_outside():
     fg = Foreground(cfg)
     for i in range(10):
         frame = np.full((100, 100), 30 if i < 9 else 220, np.uint8)  # all changes at the end
-        mask = fg.process(frame)
+        mask = fg.apply(frame)
     assert mask[:, 50:].max() == 0
     assert mask[:, :50].max() == 255
 

@@ -27,10 +27,10 @@ def test_match_gain_scales_to_the_current_mean():
 @pytest.mark.parametrize("gain", [0.7, 1.5])
 def test_an_exposure_change_no_longer_breaks_the_tracks(gain):
     a, b = _pair(gain)
-    pts = Features(FeaturesConfig()).process(a)
+    pts = Features(FeaturesConfig()).detect(a)
 
     def track(on):
-        ok, nxt = Tracking(TrackingConfig(gain_compensation=on)).process(a, b, pts)
+        ok, nxt = Tracking(TrackingConfig(gain_compensation=on)).track(a, b, pts)
         return ok, np.hypot(*(nxt - pts - SHIFT).T)
 
     ok_off, err_off = track(False)

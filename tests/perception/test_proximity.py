@@ -6,7 +6,7 @@ import pytest
 
 from looming.config import ProximityConfig
 from looming.perception.proximity import (
-    Proximity,
+    TemplateMatcher,
     constellation_scale,
     refine,
     scales_of,
@@ -32,13 +32,13 @@ def test_thesis_scales_are_1_1_to_1_9_in_nine_sizes_plus_unit():
 def test_template_matching_finds_the_growth_and_time_to_contact(true_scale, centre):
     base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
     grown = _zoom(base, true_scale, (160, 120))
-    prox = Proximity(ProximityConfig(baseline_s=0.5))
+    prox = TemplateMatcher(ProximityConfig(baseline_s=0.5))
     prox.push(base, 0.0)
     prox.push(grown, 0.5)
     bx, by = centre
     box = (bx - 30, by - 30, 60, 60)
     shift = (bx - (160 + (bx - 160) / true_scale), by - (120 + (by - 120) / true_scale))
-    m = prox.process(box, shift)
+    m = prox.match(box, shift)
     assert m.scale == pytest.approx(true_scale, abs=0.03)
     assert m.score > 0.8
     if true_scale > 1:
@@ -48,21 +48,21 @@ def test_template_matching_finds_the_growth_and_time_to_contact(true_scale, cent
 
 
 def test_no_baseline_frame_means_no_match():
-    prox = Proximity(ProximityConfig())
+    prox = TemplateMatcher(ProximityConfig())
     prox.push(np.zeros((100, 100), np.uint8), 0.0)
-    assert math.isnan(prox.process((10, 10, 30, 30)).scale)
+    assert math.isnan(prox.match((10, 10, 30, 30)).scale)
 
 
 def test_flat_window_is_not_matched():
-    prox = Proximity(ProximityConfig())
+    prox = TemplateMatcher(ProximityConfig())
     flat = np.full((100, 100), 90, np.uint8)
     prox.push(flat, 0.0)
     prox.push(flat, 0.3)
-    assert math.isnan(prox.process((20, 20, 40, 40)).scale)
+    assert math.isnan(prox.match((20, 20, 40, 40)).scale)
 
 
 def test_baseline_is_the_frame_closest_to_baseline_s_ago():
-    prox = Proximity(ProximityConfig(baseline_s=0.3))
+    prox = TemplateMatcher(ProximityConfig(baseline_s=0.3))
     for i in range(20):
         prox.push(np.full((10, 10), i, np.uint8), i / 15)
     t, img = prox.baseline()
@@ -100,13 +100,13 @@ def _slid(blob_px, dx_px):
 
 def _match_slid(check, blob_px, dx_px):
     base, slid = _slid(blob_px, dx_px)
-    prox = Proximity(ProximityConfig(scale_check=check))
+    prox = TemplateMatcher(ProximityConfig(scale_check=check))
     prox.push(base, 0.0)
     prox.push(slid, 0.3)
     # the window fills the frame, so at scale 1.0 its baseline region (window + search margin,
     # displaced by the slide) falls off the frame; only the larger scales, whose regions are
     # smaller, can be scored (PULP test_15 frame 3)
-    return prox.process((10, 10, 300, 220), (float(dx_px), 0.0))
+    return prox.match((10, 10, 300, 220), (float(dx_px), 0.0))
 
 
 @pytest.mark.parametrize("blob_px,dx_px", [(8, 24), (8, 40), (16, 60)])
@@ -129,10 +129,10 @@ def test_unit_check_also_rejects_a_smooth_slide_that_peaks_above_the_smallest_sc
 @pytest.mark.parametrize("true_scale", [1.0, 1.3])
 def test_the_scale_checks_keep_real_growth(check, true_scale):
     base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
-    prox = Proximity(ProximityConfig(scale_check=check))
+    prox = TemplateMatcher(ProximityConfig(scale_check=check))
     prox.push(base, 0.0)
     prox.push(_zoom(base, true_scale, (160, 120)), 0.3)
-    m = prox.process((110, 70, 100, 100))
+    m = prox.match((110, 70, 100, 100))
     assert m.scale == pytest.approx(true_scale, abs=0.03) and m.score > 0.8
 
 
@@ -168,10 +168,10 @@ def test_mismatched_tracks_follow_no_similarity():
 
 def _match_slid_cropped(blob_px, dx_px):
     base, slid = _slid(blob_px, dx_px)
-    prox = Proximity(ProximityConfig(crop_at_edges=True))
+    prox = TemplateMatcher(ProximityConfig(crop_at_edges=True))
     prox.push(base, 0.0)
     prox.push(slid, 0.3)
-    return prox.process((10, 10, 300, 220), (float(dx_px), 0.0))
+    return prox.match((10, 10, 300, 220), (float(dx_px), 0.0))
 
 
 @pytest.mark.parametrize("blob_px,dx_px", [(8, 24), (8, 40), (16, 60), (16, 24)])
@@ -185,8 +185,8 @@ def test_cropping_at_the_edges_scores_the_unit_scale_of_a_sideways_slide(blob_px
 def test_cropping_at_the_edges_keeps_the_growth_of_an_obstacle_at_the_edge(true_scale):
     base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
     grown = _zoom(base, true_scale, (55, 120))  # an obstacle at the left edge grows
-    prox = Proximity(ProximityConfig(crop_at_edges=True))
+    prox = TemplateMatcher(ProximityConfig(crop_at_edges=True))
     prox.push(base, 0.0)
     prox.push(grown, 0.3)
-    m = prox.process((0, 60, 110, 120))  # its window touches the left edge
+    m = prox.match((0, 60, 110, 120))  # its window touches the left edge
     assert m.scale == pytest.approx(true_scale, abs=0.05) and m.score > 0.9

@@ -40,9 +40,10 @@ def test_untuned_allocator_returns_large_blocks_and_can_be_switched_off():
     assert kept_mb < 2  # glibc gave them back: the next frame faults in fresh pages
 
 
-def test_creating_a_pipeline_tunes_the_allocator():
-    code = "import looming.allocator as a, looming; looming.Pipeline(); print(a._done)"
+def test_the_library_leaves_malloc_alone_and_the_command_line_tunes_it():
+    code = ("import looming.allocator as a, looming; looming.Pipeline(); lib = a._done; "
+            "from looming._cli.main import main; main(['config', 'show', '--bare']); print(lib, a._done)")
     env = dict(os.environ, LOOMING_MALLOC_TUNING="1")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True).stdout.strip()
-    assert out == "True"
+                         check=True).stdout.split()
+    assert out[-2:] == ["None", "True"]

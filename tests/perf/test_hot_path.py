@@ -8,9 +8,8 @@ import pytest
 from looming import Config, Pipeline
 from looming.bench import bookkeeping, synthetic_input
 from looming.config import FeaturesConfig, ForegroundConfig
-from looming.perception.features import Features
+from looming.perception.features import Features, clear_discs
 from looming.perception.foreground import Foreground
-from looming.perception.pipeline import clear_discs
 from looming.perception.proximity import match_scales, scales_of
 from looming.synthetic import ApproachScene, texture
 
@@ -29,14 +28,14 @@ def test_corners_in_a_mask_are_the_full_frame_corners(box):
     cfg = FeaturesConfig()
     full = cv2.goodFeaturesToTrack(grey, cfg.max_corners, cfg.quality_level, cfg.min_distance_px,
                                    mask=mask, blockSize=cfg.block_size).reshape(-1, 2)
-    got = Features(cfg).process(grey, mask)
+    got = Features(cfg).detect(grey, mask)
     assert got.shape[0] > 5
     np.testing.assert_array_equal(got, full)
 
 
 def test_an_empty_mask_gives_no_corners():
     grey = _frame()
-    assert Features(FeaturesConfig()).process(grey, np.zeros_like(grey)).shape == (0, 2)
+    assert Features(FeaturesConfig()).detect(grey, np.zeros_like(grey)).shape == (0, 2)
 
 
 @pytest.mark.parametrize("radius", [1, 3, 5, 9])
@@ -80,7 +79,7 @@ def test_small_frames_get_the_background_model_at_full_resolution(sampling):
     a, b = Foreground(fast_cfg), Foreground(ForegroundConfig(model_sampling="all"))
     for f in frames:
         g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
-        np.testing.assert_array_equal(a.process(g), b.process(g))
+        np.testing.assert_array_equal(a.apply(g), b.apply(g))
 
 
 def test_model_width_zero_always_models_every_pixel():
@@ -111,7 +110,7 @@ def test_a_sampled_model_finds_what_the_full_model_finds(sampling, odd_width):
     full = Foreground(ForegroundConfig(model_sampling="all"))
     fast = Foreground(ForegroundConfig(model_sampling=sampling, model_width_px=320))
     for f, _ in frames:
-        m_full, m_fast = full.process(f), fast.process(f)
+        m_full, m_fast = full.apply(f), fast.apply(f)
     f, box = frames[-1]
     assert m_fast.shape == f.shape and fast.raw.shape == f.shape
     assert set(np.unique(m_fast)) <= {0, 255}
@@ -179,12 +178,12 @@ def test_gain_compensation_uses_each_frames_mean_once_and_right():
     b = cv2.convertScaleAbs(a, alpha=1.2)  # exposure up by 20%
     pts = cv2.goodFeaturesToTrack(a, 50, 0.05, 5).reshape(-1, 2)
     tr = Tracking(TrackingConfig())
-    ok, nxt = tr.process(a, b, pts)
+    ok, nxt = tr.track(a, b, pts)
     assert ok.mean() > 0.9 and np.abs(nxt[ok] - pts[ok]).max() < 0.5
     # the cached mean of b is b's: the next call gives what a fresh stage gives
     c = cv2.convertScaleAbs(a, alpha=0.9)
-    ok2, nxt2 = tr.process(b, c, pts)
-    ok3, nxt3 = Tracking(TrackingConfig()).process(b, c, pts)
+    ok2, nxt2 = tr.track(b, c, pts)
+    ok3, nxt3 = Tracking(TrackingConfig()).track(b, c, pts)
     np.testing.assert_array_equal(ok2, ok3)
     np.testing.assert_array_equal(nxt2, nxt3)
     np.testing.assert_array_equal(match_gain(a, b), match_gain(a, b, float(a.mean()), float(b.mean())))

@@ -14,7 +14,7 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
-from looming import __version__
+from looming import __version__, allocator
 from looming.errors import LoomingError
 
 
@@ -54,6 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    # the process is the command line's: keep frame-sized buffers in the heap (looming.allocator)
+    allocator.tune()
     try:
         return int(args._run(args) or 0)
     except LoomingError as exc:

@@ -154,7 +154,7 @@ def evaluate_foreground(path: str | Path, config: Config | None = None,
             )
         masks: dict[str, np.ndarray] = {}
         for method, stage in stages.items():
-            masks[f"{method}+filter"] = stage.process(grey, filter_contours_=True)
+            masks[f"{method}+filter"] = stage.apply(grey, filter_contours_=True)
             masks[method] = stage.raw if stage.raw is not None else masks[f"{method}+filter"]
         if n < video.first_scored:
             continue

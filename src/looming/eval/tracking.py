@@ -160,8 +160,8 @@ def foreground_mask(pair: FlowPair, cfg: Config) -> tuple[np.ndarray, np.ndarray
     unfiltered model output (``(H, W) uint8`` each)."""
     fg = Foreground(cfg.foreground)
     for img in pair.warmup:
-        fg.process(img)
-    mask = fg.process(pair.frame10)
+        fg.apply(img)
+    mask = fg.apply(pair.frame10)
     return mask, (fg.raw if fg.raw is not None else np.zeros_like(mask))
 
 
@@ -173,11 +173,11 @@ def track_points(pair: FlowPair, cfg: Config, use_foreground: bool, use_clusteri
     ``(N,) int8`` status: 1 correct, -1 incorrect, 0 lost, 2 tracked but unscored.
     """
     mask = foreground_mask(pair, cfg)[0] if use_foreground else None
-    pts = Features(cfg.features).process(pair.frame10, mask)
+    pts = Features(cfg.features).detect(pair.frame10, mask)
     if use_clustering and pts.shape[0]:
-        kept, _ = Clustering(cfg.clustering).process(pts)
+        kept, _ = Clustering(cfg.clustering).cluster(pts)
         pts = pts[np.sort(kept)]
-    ok, nxt = Tracking(cfg.tracking).process(pair.frame10, pair.frame11, pts)
+    ok, nxt = Tracking(cfg.tracking).track(pair.frame10, pair.frame11, pts)
     truth, known = sample_flow(pair.flow, pts) if pts.shape[0] else (np.empty((0, 2)), np.zeros(0, bool))
     epe = np.hypot(*((nxt - pts) - truth).T) if pts.shape[0] else np.empty(0)
     scored = ok & known

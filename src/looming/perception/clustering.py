@@ -9,10 +9,13 @@ close); here the chain includes it, since that point is as close to the chain as
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from looming.config import ClusteringConfig
-from looming.perception.base import Stage
+from looming.perception.base import FrameState, Stage
+from looming.perception.features import FeaturesResult
 from looming.types import Cluster
 
 
@@ -39,15 +42,47 @@ def neighbour_chains(points: np.ndarray, d_theta: float, n_theta: int) -> list[n
     return [order[s : s + c] for s, c in zip(starts, counts, strict=True) if c > n_theta]
 
 
-class Clustering(Stage):
-    """``process(points)`` -> (kept point indices ``(K,) int64``, clusters)."""
+@dataclass(frozen=True)
+class ClusteringResult:
+    """The clustering stage's result.
+
+    Attributes:
+        clusters: the chains kept among the features stage's corners (none when off).
+        points: ``(K, 2) float32`` the corners handed on to the next frame's tracking, px: the
+            clusters' members, or with the stage off every corner.
+        ids: ``(K,) int64`` their track ids.
+    """
+
+    clusters: tuple[Cluster, ...]
+    points: np.ndarray
+    ids: np.ndarray
+
+
+class Clustering(Stage[ClusteringResult]):
+    """Keeps the features stage's corners that chain into clusters (Algorithm 2); only those are
+    tracked into the next frame.
+
+    ``cluster(points)`` -> (kept point indices ``(K,) int64``, clusters).
+    """
 
     name = "clustering"
+    section = "clustering"
 
     def __init__(self, cfg: ClusteringConfig) -> None:
         self.cfg = cfg
 
-    def process(self, points: np.ndarray) -> tuple[np.ndarray, tuple[Cluster, ...]]:
+    def process(self, frame: FrameState) -> ClusteringResult:
+        feats = frame.get("features", FeaturesResult)
+        kept, clusters = self.cluster(feats.points)
+        frame.next_points, frame.next_ids = feats.points[kept], feats.ids[kept]
+        return ClusteringResult(clusters, frame.next_points, frame.next_ids)
+
+    def off(self, frame: FrameState) -> ClusteringResult:
+        feats = frame.get("features", FeaturesResult)
+        return ClusteringResult((), feats.points, feats.ids)
+
+    def cluster(self, points: np.ndarray) -> tuple[np.ndarray, tuple[Cluster, ...]]:
+        """Algorithm 2 on ``points`` (``(N, 2) float32``, px)."""
         chains = neighbour_chains(points, self.cfg.d_theta_px, self.cfg.n_theta)
         clusters = tuple(Cluster(points[idx], idx) for idx in chains)
         kept = np.concatenate(chains) if chains else np.empty(0, np.int64)

@@ -10,18 +10,30 @@ obstacle threat in it, weighted by how much of the obstacle lies in the sector.
 The controller has hysteresis: it starts avoiding when the centre threat reaches ``on_threshold``,
 keeps its direction while avoiding (no left-right flip-flop, the thesis's Fig. 5.19 failure), and
 returns to forward only after the centre threat stayed under ``off_threshold`` for ``hold_s``.
+
+:class:`Decision` is the pipeline's last stage: each obstacle's threat, the lost-track cue, the
+sector threats and the controller's command.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from looming.config import DecisionConfig
+from looming.perception.base import FrameState, Stage
+from looming.perception.proximity import ProximityResult
+from looming.perception.tracking import TrackingResult
 from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
+
+if TYPE_CHECKING:
+    from looming.config import Config
 
 
 def obstacle_threat(n_near: int, near_fraction: float, near: bool, approaching: bool,
@@ -160,3 +172,60 @@ class Controller:
             else:
                 self._clear_since = None
         return ControlOutput(self.state, self._velocity(self.state))
+
+
+@dataclass(frozen=True)
+class DecisionResult:
+    """The decision stage's result.
+
+    Attributes:
+        obstacles: the proximity stage's obstacles, each with its threat.
+        threat: threat per sector (obstacles and the lost-track cue).
+        control: the controller's command and velocity.
+    """
+
+    obstacles: tuple[Obstacle, ...]
+    threat: Threat
+    control: ControlOutput
+
+
+class Decision(Stage[DecisionResult]):
+    """Threat of each obstacle (the flow cue when the depth stage is on, the expansion cue when
+    the proximity stage is on; 0 below ``ground_row``), the lost-track cue from the tracking
+    stage, the sector threats, and the command of the :class:`Controller`."""
+
+    name = "decision"
+    section = "decision"
+
+    def __init__(self, cfg: DecisionConfig, use_flow: bool = True,
+                 use_expansion: bool = True) -> None:
+        self.cfg = cfg
+        self.use_flow = use_flow
+        self.use_expansion = use_expansion
+        self.controller = Controller(cfg)
+
+    @classmethod
+    def from_config(cls, config: Config) -> Decision:
+        return cls(config.decision, use_flow=config.depth.enabled,
+                   use_expansion=config.proximity.enabled)
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def process(self, frame: FrameState) -> DecisionResult:
+        cfg = self.cfg
+        width, height = frame.width_px, frame.grey.shape[0]
+        obstacles = tuple(
+            dataclasses.replace(ob, threat=0.0 if ob.bbox_px[1] > cfg.ground_row * height else
+                                obstacle_threat(ob.n_near, ob.near_fraction, ob.near,
+                                                ob.approaching, ob.ttc_s, cfg,
+                                                use_flow=self.use_flow,
+                                                use_expansion=self.use_expansion))
+            for ob in frame.get("proximity", ProximityResult).obstacles
+        )
+        tracks = frame.get("tracking", TrackingResult)
+        lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg)
+        threat = sector_threat(obstacles, width, cfg) if obstacles else Threat()
+        threat = combine(threat, lost)
+        control = self.controller.decide(threat, obstacles, width, frame.t_s)
+        return DecisionResult(obstacles, threat, control)

@@ -9,13 +9,14 @@ rest are filled, giving a binary mask.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from looming.config import ForegroundConfig
 from looming.errors import ConfigError
-from looming.perception.base import Stage
+from looming.perception.base import FrameState, Stage
 
 
 def _make_mog(cfg: ForegroundConfig) -> cv2.BackgroundSubtractor:
@@ -99,14 +100,30 @@ def filter_contours(mask: np.ndarray, min_area_px: float, fill: bool = True) -> 
     return out
 
 
-class Foreground(Stage):
+@dataclass(frozen=True)
+class ForegroundResult:
+    """The foreground stage's result.
+
+    Attributes:
+        mask: ``(H, W) uint8`` foreground mask (255 = foreground, 0 outside the ROI), or ``None``
+            when the stage is off.
+        search_mask: where the features stage looks for corners: ``mask``, or with the stage off
+            the ROI (``None`` = the whole frame).
+    """
+
+    mask: np.ndarray | None
+    search_mask: np.ndarray | None
+
+
+class Foreground(Stage[ForegroundResult]):
     """MOG foreground mask with contour filtering.
 
-    ``process(grey)`` returns the ``(H, W) uint8`` mask of the whole frame (0 outside the ROI).
+    ``apply(grey)`` returns the ``(H, W) uint8`` mask of the whole frame (0 outside the ROI).
     ``raw`` holds the last unfiltered MOG mask (for evaluation and the overlay).
     """
 
     name = "foreground"
+    section = "foreground"
 
     def __init__(self, cfg: ForegroundConfig) -> None:
         if cfg.method not in BACKGROUND_MODELS:
@@ -118,10 +135,30 @@ class Foreground(Stage):
         self.raw: np.ndarray | None = None
         self._model: cv2.BackgroundSubtractor | None = None
         self._kernel_cache: np.ndarray | None = None
+        self._roi_mask: tuple[tuple[int, ...], np.ndarray | None] | None = None
 
     def reset(self) -> None:
         self._model = None
         self.raw = None
+
+    def process(self, frame: FrameState) -> ForegroundResult:
+        mask = self.apply(frame.grey)
+        return ForegroundResult(mask, mask)
+
+    def off(self, frame: FrameState) -> ForegroundResult:
+        return ForegroundResult(None, self.roi_mask(frame.grey.shape[:2]))
+
+    def roi_mask(self, shape: tuple[int, ...]) -> np.ndarray | None:
+        """``(H, W) uint8`` 255 inside the ROI of a frame of ``shape``; ``None`` when the ROI is
+        the whole frame."""
+        if self._roi_mask is None or self._roi_mask[0] != shape:
+            m = None
+            if self.cfg.roi != [0.0, 0.0, 1.0, 1.0]:
+                x, y, w, h = roi_rect(shape, self.cfg.roi)
+                m = np.zeros(shape, np.uint8)
+                m[y : y + h, x : x + w] = 255
+            self._roi_mask = (shape, m)
+        return self._roi_mask[1]
 
     def _kernel(self) -> np.ndarray:
         if self._kernel_cache is None:
@@ -176,7 +213,8 @@ class Foreground(Stage):
             raw[:, -1] = raw[:, -2]
         return raw
 
-    def process(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
+    def apply(self, grey: np.ndarray, filter_contours_: bool = True) -> np.ndarray:
+        """The foreground mask of ``grey`` (contours filtered unless ``filter_contours_`` is off)."""
         cfg = self.cfg
         if self._model is None:
             self._model = BACKGROUND_MODELS[cfg.method](cfg)

@@ -23,13 +23,22 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
-from looming.config import ProximityConfig
-from looming.perception.base import Stage
+from looming.config import DecisionConfig, DepthConfig, ProximityConfig
+from looming.perception.base import FrameState, Stage
+from looming.perception.depth import DepthResult
+from looming.perception.grouping import bbox_of, group_points
+from looming.perception.tracking import TrackingResult
+from looming.types import Obstacle
+
+if TYPE_CHECKING:
+    from looming.config import Config
 
 
 @dataclass(frozen=True)
@@ -170,15 +179,13 @@ def refine(scales: np.ndarray, scores: np.ndarray, best: int) -> float:
     return float(scales[best] + max(-0.5, min(0.5, offset)) * step)
 
 
-class Proximity(Stage):
+class TemplateMatcher:
     """Keeps a short history of grey frames and matches obstacles against the baseline frame.
 
-    ``push(grey, t_s)`` adds the current frame; ``process(box, centre, shift)`` matches one
-    obstacle: ``box`` its window in the current frame, ``shift_px`` its expected displacement
-    from the baseline frame to now (from the tracked flow), px.
+    ``push(grey, t_s)`` adds the current frame; ``match(box, shift)`` matches one obstacle:
+    ``box`` its window in the current frame, ``shift_px`` its expected displacement from the
+    baseline frame to now (from the tracked flow), px.
     """
-
-    name = "proximity"
 
     def __init__(self, cfg: ProximityConfig) -> None:
         self.cfg = cfg
@@ -203,8 +210,9 @@ class Proximity(Stage):
         best = min(list(self._history)[:-1], key=lambda item: abs(item[0] - target))
         return best
 
-    def process(self, box: tuple[int, int, int, int], shift_px: tuple[float, float] = (0.0, 0.0)
-                ) -> ScaleMatch:
+    def match(self, box: tuple[int, int, int, int], shift_px: tuple[float, float] = (0.0, 0.0)
+              ) -> ScaleMatch:
+        """The growth of the window ``box`` since the baseline frame (Algorithm 3)."""
         base = self.baseline()
         if base is None:
             return NO_MATCH
@@ -321,3 +329,191 @@ def similarity_fit(then: np.ndarray, now: np.ndarray, tol_px: float) -> tuple[fl
     if m is None or inliers is None:
         return float("nan"), 0.0
     return float(math.hypot(m[0, 0], m[1, 0])), float(inliers.mean())
+
+
+# ---------------------------------------------------------------------------------------------
+# The stage: obstacles from the tracked points, and their expansion by a named strategy
+
+
+@dataclass(frozen=True)
+class Expansion:
+    """How much one obstacle grew over the baseline, as a strategy measured it.
+
+    Attributes:
+        scale: growth since the baseline (1.0 = none); ``nan`` when not measured.
+        score: the template match's score (TM_CCOEFF_NORMED); ``nan`` for the tracks.
+        ttc_s: time to contact, s; ``inf`` when none.
+        approaching: the growth counts as an approach.
+    """
+
+    scale: float
+    score: float
+    ttc_s: float
+    approaching: bool
+
+
+#: a strategy that looked and found no usable estimate (the obstacle gets none; no fallback).
+NO_EXPANSION = Expansion(float("nan"), float("nan"), math.inf, False)
+
+
+@dataclass(frozen=True)
+class Group:
+    """One obstacle candidate as the expansion strategies see it.
+
+    Attributes:
+        points: ``(K, 2) float32`` its tracked points in this frame, px.
+        prev_points: ``(K, 2) float32`` the same points in the previous frame, px.
+        ids: ``(K,) int64`` their track ids.
+        box: ``(x, y, w, h)`` its window in this frame, px.
+        t_s: this frame's time, s.
+        dt_s: time since the previous frame, s (> 0).
+    """
+
+    points: np.ndarray
+    prev_points: np.ndarray
+    ids: np.ndarray
+    box: tuple[int, int, int, int]
+    t_s: float
+    dt_s: float
+
+
+#: ``strategy(stage, group)`` -> the group's expansion, or ``None`` when the strategy has no
+#: answer (a fused strategy then asks the next one).
+ExpansionStrategy = Callable[["Proximity", Group], "Expansion | None"]
+
+
+def expansion_by_tracks(stage: Proximity, g: Group) -> Expansion | None:
+    """The growth of the group's tracked point constellation over the baseline
+    (:func:`constellation_scale`); with ``min_inliers``, only when the points follow one
+    similarity. ``None`` with fewer than ``min_track_pairs`` pairs tracked over the baseline."""
+    pc = stage.cfg
+    base = stage.tracks.baseline(g.t_s)
+    if base is None:
+        return None
+    tb, ids_b, pts_b = base
+    _, ig, ib = np.intersect1d(g.ids, ids_b, assume_unique=True, return_indices=True)
+    s_tr, n_pairs = constellation_scale(pts_b[ib], g.points[ig], pc.min_pair_px)
+    if n_pairs < pc.min_track_pairs or not np.isfinite(s_tr):
+        return None
+    if (pc.min_inliers > 0
+            and similarity_fit(pts_b[ib], g.points[ig], pc.inlier_tol_px)[1] < pc.min_inliers):
+        return NO_EXPANSION  # not one object's motion: no estimate
+    ttc = (g.t_s - tb) / (s_tr - 1.0) if s_tr > 1.0 + 1e-6 else math.inf
+    return Expansion(s_tr, float("nan"), ttc, s_tr >= pc.s_theta)
+
+
+def expansion_by_template(stage: Proximity, g: Group) -> Expansion | None:
+    """Algorithm 3: the group's window matched against the baseline frame at each scale, the
+    baseline region placed by the group's flow in this frame. ``None`` without a baseline frame."""
+    pc = stage.cfg
+    base = stage.matcher.baseline()
+    if base is None:
+        return None
+    # expected displacement since the baseline frame, from this frame's flow
+    flow = (g.points - g.prev_points).mean(axis=0)
+    steps = (g.t_s - base[0]) / g.dt_s
+    m = stage.matcher.match(g.box, (float(flow[0] * steps), float(flow[1] * steps)))
+    approaching = bool(np.isfinite(m.scale) and m.scale >= pc.s_theta and m.score >= pc.min_score)
+    return Expansion(m.scale, m.score, m.ttc_s, approaching)
+
+
+def expansion_fused(stage: Proximity, g: Group) -> Expansion | None:
+    """The tracks when enough points were tracked over the baseline, else the template."""
+    found = expansion_by_tracks(stage, g)
+    return found if found is not None else expansion_by_template(stage, g)
+
+
+#: the expansion strategies by name (``proximity.method``).
+EXPANSION_STRATEGIES: dict[str, ExpansionStrategy] = {
+    "template": expansion_by_template,
+    "tracks": expansion_by_tracks,
+    "fused": expansion_fused,
+}
+
+
+def expansion_strategy(name: str) -> ExpansionStrategy:
+    """The strategy called ``name``; a bad name raises ``ValueError`` listing the valid ones."""
+    try:
+        return EXPANSION_STRATEGIES[name]
+    except KeyError:
+        raise ValueError(f"unknown expansion strategy '{name}': choose one of "
+                         f"{', '.join(EXPANSION_STRATEGIES)}") from None
+
+
+@dataclass(frozen=True)
+class ProximityResult:
+    """The proximity stage's result: the obstacle candidates, largest first, with their
+    expansion (``threat`` is left at 0 for the decision stage)."""
+
+    obstacles: tuple[Obstacle, ...]
+
+
+class Proximity(Stage[ProximityResult]):
+    """Obstacles from the tracked points (grouped as in Fig. 4.9) and their expansion.
+
+    The tracked points (``tracking``) are grouped into obstacle candidates, near and far points
+    apart with ``decision.group_by_depth`` (``depth``); each of the ``max_obstacles`` largest is
+    measured by the strategy ``proximity.method`` (:data:`EXPANSION_STRATEGIES`) unless it lies
+    entirely below ``decision.ground_row``. Switched off, the groups are still obstacles (for the
+    flow cue), with no expansion.
+    """
+
+    name = "proximity"
+    section = "proximity"
+
+    def __init__(self, cfg: ProximityConfig, decision: DecisionConfig | None = None,
+                 depth: DepthConfig | None = None) -> None:
+        self.cfg = cfg
+        self.decision = decision or DecisionConfig()
+        self.depth = depth or DepthConfig()
+        self.strategy = expansion_strategy(cfg.method)
+        self.matcher = TemplateMatcher(cfg)
+        self.tracks = TrackHistory(cfg.baseline_s)
+
+    @classmethod
+    def from_config(cls, config: Config) -> Proximity:
+        return cls(config.proximity, config.decision, config.depth)
+
+    def reset(self) -> None:
+        self.matcher.reset()
+        self.tracks.reset()
+
+    def process(self, frame: FrameState) -> ProximityResult:
+        tracks = frame.get("tracking", TrackingResult)
+        self.tracks.push(frame.t_s, tracks.ids, tracks.points)
+        self.matcher.push(frame.grey, frame.t_s)
+        return ProximityResult(self._obstacles(frame, measure=frame.dt_s > 0))
+
+    def off(self, frame: FrameState) -> ProximityResult:
+        return ProximityResult(self._obstacles(frame, measure=False))
+
+    def _obstacles(self, frame: FrameState, measure: bool) -> tuple[Obstacle, ...]:
+        d = self.decision
+        tracks = frame.get("tracking", TrackingResult)
+        near = frame.get("depth", DepthResult).near
+        pts, shape = tracks.points, frame.grey.shape
+        use_depth = self.depth.enabled
+        groups = group_points(pts, shape, d.group_px, d.min_obstacle_points,
+                              layers=near if d.group_by_depth and use_depth else None)
+        out: list[Obstacle] = []
+        for idx in groups[: self.cfg.max_obstacles]:
+            p = pts[idx]
+            box = bbox_of(p, d.group_px / 2.0, shape)
+            n_near = int(near[idx].sum())
+            near_fraction = n_near / len(idx)
+            found = None
+            # entirely below the flight altitude: ground passing under (no threat whatever its
+            # expansion, decision stage), so it is not measured (a match can cost milliseconds)
+            if measure and not box[1] > d.ground_row * shape[0]:
+                found = self.strategy(self, Group(p, tracks.prev_points[idx], tracks.ids[idx],
+                                                  box, frame.t_s, frame.dt_s))
+            e = found if found is not None else NO_EXPANSION
+            c = p.mean(axis=0)
+            out.append(Obstacle(
+                bbox_px=box, centre_px=(float(c[0]), float(c[1])), n_points=len(idx),
+                n_near=n_near, near_fraction=near_fraction,
+                near=bool(use_depth and near_fraction >= self.depth.near_fraction),
+                scale=e.scale, score=e.score, approaching=e.approaching,
+                ttc_s=e.ttc_s if e.approaching else math.inf,
+            ))
+        return tuple(out)

@@ -3,11 +3,13 @@ forward-backward check."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
 from looming.config import TrackingConfig
-from looming.perception.base import Stage
+from looming.perception.base import FrameState, Stage
 
 
 def mean_grey(grey: np.ndarray) -> float:
@@ -28,14 +30,40 @@ def match_gain(prev_grey: np.ndarray, grey: np.ndarray, m_prev: float | None = N
     return cv2.convertScaleAbs(prev_grey, alpha=m_now / m_prev)
 
 
-class Tracking(Stage):
-    """``process(prev_grey, grey, points)`` -> (ok ``(N,) bool``, new positions ``(N, 2)``).
+@dataclass(frozen=True)
+class TrackingResult:
+    """The tracking stage's result.
 
-    A point is kept when LK converged (status 1) both ways, the backward track returns within
-    ``fb_max_px`` of where it started, and it stays inside the image.
+    Attributes:
+        tried: ``(N, 2) float32`` the points the previous frame handed on, px.
+        ok: ``(N,) bool`` which of them were tracked into this frame.
+        prev_points: ``(K, 2) float32`` the tracked ones in the previous frame, px.
+        points: ``(K, 2) float32`` the same points in this frame, px.
+        ids: ``(K,) int64`` their track ids.
+    """
+
+    tried: np.ndarray
+    ok: np.ndarray
+    prev_points: np.ndarray
+    points: np.ndarray
+    ids: np.ndarray
+
+
+def _no_tracks() -> TrackingResult:
+    empty = np.empty((0, 2), np.float32)
+    return TrackingResult(empty, np.zeros(0, bool), empty, empty, np.empty(0, np.int64))
+
+
+class Tracking(Stage[TrackingResult]):
+    """Tracks the points the previous frame handed on (``FrameState.next_points``) into this one.
+
+    ``track(prev_grey, grey, points)`` -> (ok ``(N,) bool``, new positions ``(N, 2)``). A point is
+    kept when LK converged (status 1) both ways, the backward track returns within ``fb_max_px``
+    of where it started, and it stays inside the image.
     """
 
     name = "tracking"
+    section = "tracking"
 
     def __init__(self, cfg: TrackingConfig) -> None:
         self.cfg = cfg
@@ -54,8 +82,17 @@ class Tracking(Stage):
         )
         return nxt.reshape(-1, 2), status.reshape(-1).astype(bool)
 
-    def process(self, prev_grey: np.ndarray, grey: np.ndarray,
-                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def process(self, frame: FrameState) -> TrackingResult:
+        prev = frame.previous
+        if prev is None or prev.next_points.shape[0] == 0:
+            return _no_tracks()
+        ok, nxt = self.track(prev.grey, frame.grey, prev.next_points)
+        return TrackingResult(prev.next_points, ok, prev.next_points[ok], nxt[ok],
+                              prev.next_ids[ok])
+
+    def track(self, prev_grey: np.ndarray, grey: np.ndarray,
+              points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Track ``points`` (``(N, 2) float32``, px) from ``prev_grey`` into ``grey``."""
         n = points.shape[0]
         if n == 0:
             return np.zeros(0, bool), np.empty((0, 2), np.float32)
