@@ -145,8 +145,13 @@ def iterate(pipeline: Pipeline, source: Source, max_frames: int | None = None,
 
 def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = True,
         max_frames: int | None = None,
-        on_frame: Callable[[Frame, FrameResult], None] | None = None) -> dict[str, Any]:
+        on_frame: Callable[[Frame, FrameResult], None] | None = None,
+        observer: Callable[[Frame, FrameResult, dict[str, Any]], None] | None = None,
+        ) -> dict[str, Any]:
     """Run ``pipeline`` on ``source`` and write the outputs into ``out_dir``.
+
+    ``on_frame`` is called with each frame and its result (progress bars); ``observer`` also gets
+    the frame's ``frames.jsonl`` record (``risk`` included), once it is written (recorders).
 
     Returns the summary (also written as ``summary.json``).
     """
@@ -178,6 +183,8 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
                 writer.write(draw(frame.image, result, pipeline.config.decision.centre_width))
             if on_frame is not None:
                 on_frame(frame, result)
+            if observer is not None:
+                observer(frame, result, record)
     stats.wall_s = time.perf_counter() - t0
     summary = stats.to_json()
     if stats.processed == 0:

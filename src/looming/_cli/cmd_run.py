@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from looming._cli.common import add_config_options, config_from_args
+from looming._cli.record_options import add_record_options, finish_recording, start_recording
 
 ORDER = 10
 HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) or ROS bag"
@@ -20,6 +21,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_record_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,11 +47,28 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
         bar.set_postfix_str(result.control.command.value, refresh=False)
 
+    observer = None
+    try:
+        # a file waits for the recorders (every frame is kept); a camera does not
+        recording = start_recording(args, lossless=not source.live)
+    except BaseException:
+        source.close()
+        raise
+    if recording is not None:
+        from looming.record import FrameRecord
+
+        centre_width = cfg.decision.centre_width
+
+        def observer(frame, result, record) -> None:  # type: ignore[no-untyped-def]
+            recording.submit(FrameRecord(frame.image, result, risk=record.get("risk"),
+                                         centre_width=centre_width))
+
     try:
         summary = runner.run(pipeline, source, args.out, video=not args.no_video,
-                             max_frames=args.max_frames, on_frame=tick)
+                             max_frames=args.max_frames, on_frame=tick, observer=observer)
     finally:
         bar.close()
+        finish_recording(recording, args.out)
     print(f"{summary['processed']} frames ({summary['skipped_frames']} skipped), "
           f"{summary['fps']} fps median; commands {summary['commands']}")
     fa = summary["first_approaching"]

@@ -206,7 +206,8 @@ class LatestFrame:
 def open_source(spec: str, **kwargs: object) -> Source:
     """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
     stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
-    bag / MCAP file (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
+    bag / MCAP file or a Foxglove MCAP recording such as ``looming run --record`` writes
+    (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
     camera, made in code)."""
     if spec == "synthetic" or spec.startswith("synthetic:"):
         from looming.synthetic import ApproachScene, SyntheticSource
@@ -221,6 +222,12 @@ def open_source(spec: str, **kwargs: object) -> Source:
     path = Path(spec)
     if path.is_dir() and not _is_ros2_bag_dir(path):
         return ImageFolderSource(path)
+    if path.suffix.lower() == ".mcap" and path.is_file():
+        from looming.sources.mcap import ROS_PROFILES, McapImageSource, mcap_profile
+
+        profile = mcap_profile(path)  # None: no mcap reader; the bag source says what it reads
+        if profile is not None and profile not in ROS_PROFILES:
+            return McapImageSource(path, topic=kwargs.get("topic"))  # type: ignore[arg-type]
     if path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir() and _is_ros2_bag_dir(path)):
         from looming.sources.bag import BagSource  # optional: rosbags
 
