@@ -8,7 +8,7 @@ never waits for a disk or a network. For an offline run (a file read as fast as 
 goes) ``lossless=True`` makes :meth:`submit` wait for room instead, so that the recording holds
 every frame.
 
-The recording thread asks the kernel for a low priority (``nice`` 10 on Linux): on a busy
+The recording thread asks the kernel for a lower priority (``nice`` +10 on Linux): on a busy
 companion computer the flight loop gets the CPU first and the recording drops frames.
 """
 
@@ -90,8 +90,10 @@ class Background:
     def _lower_priority(self) -> None:
         if self.nice <= 0 or not sys.platform.startswith("linux"):
             return
-        try:  # on Linux a thread's id names it for setpriority
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), self.nice)
+        try:  # on Linux a thread's id names it for setpriority; 19 is the lowest
+            tid = threading.get_native_id()
+            os.setpriority(os.PRIO_PROCESS, tid,
+                           min(19, os.getpriority(os.PRIO_PROCESS, tid) + self.nice))
         except OSError as exc:  # pragma: no cover - a container may refuse
             log.debug("could not lower the recording thread's priority: %s", exc)
 
