@@ -425,13 +425,16 @@ def run_memory(data: BenchInput, frames: int = 20000, config: Config | None = No
 
 def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
              config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
-             threads: int = 1, slow_ms: float = 0.0) -> dict[str, Any]:
+             threads: int = 1, slow_ms: float = 0.0,
+             observer: Callable[[Any, Any], None] | None = None) -> dict[str, Any]:
     """Release frames at ``rate_hz`` from a thread into a :class:`~looming.sources.live.LiveSource`
     and run the pipeline on the newest one each time.
 
     ``slow_ms`` adds that much busy time per processed frame (to show that a slow consumer drops
-    frames instead of building a backlog). Returns latency (frame arrival to command) median and
-    p99 in ms, frames released, processed and dropped.
+    frames instead of building a backlog). ``observer(frame, result)`` is called once the command
+    is out, as a flight loop hands a frame to its recorders (``looming bench --live --record``).
+    Returns latency (frame arrival to command) median and p99 in ms, frames released, processed
+    and dropped.
     """
     from looming.sources.base import Frame
     from looming.sources.live import LiveSource, PacedSource
@@ -456,6 +459,8 @@ def run_live(data: BenchInput, rate_hz: float = 30.0, frames: int | None = None,
                 _ = r.control
                 latency.append((done - frame.t_s) * 1e3)
                 total.append(r.timings_ms["total"])
+                if observer is not None:
+                    observer(frame, r)
                 if slow_ms > 0:
                     _busy(slow_ms / 1e3)
         finally:

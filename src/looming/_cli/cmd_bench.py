@@ -52,6 +52,11 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate", type=float, default=30.0, metavar="HZ", help="--live frame rate")
     p.add_argument("--slow-ms", type=float, default=0.0, metavar="MS",
                    help="--live: extra busy time per frame, to show dropping instead of a backlog")
+    p.add_argument("--recording", action="store_true",
+                   help="--live: alternate runs without and with recording (an MCAP file and the "
+                   "Foxglove server on a free loopback port, off the loop's thread), side by side")
+    p.add_argument("--rounds", type=int, default=3, metavar="N",
+                   help="--recording: pairs of runs, the order alternating (default 3)")
     p.add_argument("--memory", action="store_true",
                    help="long run on one pipeline: resident memory at the start and the end")
     p.add_argument("--profile", action="store_true",
@@ -87,6 +92,75 @@ def _table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _submitter(bg: Any) -> Any:
+    from looming.record import FrameRecord
+
+    def observer(frame: Any, result: Any) -> None:
+        # a copy, as a flight hands frames over (a source may reuse its buffer)
+        bg.submit(FrameRecord(frame.image.copy(), result))
+
+    return observer
+
+
+def _live_recording(args: argparse.Namespace, data: Any, label: str, cfg: Any, mode: Any,
+                    threads: int) -> None:
+    """``--live --recording``: rounds of (off, on) runs, the order alternating each round."""
+    import statistics
+    import tempfile
+    from pathlib import Path
+
+    from looming import bench
+    from looming.record import RecordOptions
+
+    runs: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
+    with tempfile.TemporaryDirectory(prefix="looming-bench-") as tmp:
+        for k in range(args.rounds):
+            for state in (("off", "on") if k % 2 == 0 else ("on", "off")):
+                bg = None
+                observer = None
+                if state == "on":
+                    opts = RecordOptions(mcap=Path(tmp) / f"bench_{k}.mcap", foxglove=True,
+                                         foxglove_port=0)
+                    bg = opts.open()
+                    assert bg is not None
+                    observer = _submitter(bg)
+                try:
+                    rec = bench.run_live(data, args.rate, args.frames, cfg, mode, threads,
+                                         args.slow_ms, observer=observer)
+                finally:
+                    if bg is not None:
+                        bg.close()
+                rec["recording"] = state
+                rec["round"] = k
+                if bg is not None:
+                    rec["recorder"] = bg.summary()
+                runs[state].append(rec)
+                if args.json:
+                    print(json.dumps(rec), flush=True)
+                else:
+                    lat = rec["latency_ms"]
+                    extra = ""
+                    if bg is not None:
+                        s = rec["recorder"]
+                        extra = f"; recorded {s['written']}, recorder dropped {s['dropped']}"
+                    print(f"{label} live @{args.rate:g} Hz round {k} recording {state:>3}: "
+                          f"latency median {lat['median']} ms, p99 {lat['p99']} ms; "
+                          f"{rec['released']} released, {rec['processed']} processed, "
+                          f"{rec['dropped']} dropped{extra}", flush=True)
+    med = {s: statistics.median(r["latency_ms"]["median"] for r in runs[s]) for s in runs}
+    drops = {s: sum(r["dropped"] for r in runs[s]) for s in runs}
+    summary = {"input": data.name, "resolution": f"{data.size[0]}x{data.size[1]}",
+               "rounds": args.rounds, "median_latency_ms": med,
+               "added_ms": round(med["on"] - med["off"], 3), "pipeline_dropped": drops,
+               "recorder_dropped": sum(r["recorder"]["dropped"] for r in runs["on"])}
+    if args.json:
+        print(json.dumps({"comparison": summary}))
+    else:
+        print(f"{label}: median latency off {med['off']:.3f} ms, on {med['on']:.3f} ms "
+              f"(added {summary['added_ms']:+.3f} ms); pipeline dropped {drops['off']} off, "
+              f"{drops['on']} on; the recorders dropped {summary['recorder_dropped']}")
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -99,6 +173,10 @@ def run(args: argparse.Namespace) -> int:
         raise LoomingError("--passes must be at least 1")
     if any(t < 1 for t in args.threads):
         raise LoomingError("--threads must be at least 1")
+    if args.recording and not args.live:
+        raise LoomingError("--recording compares live runs: give --live too")
+    if args.rounds < 1:
+        raise LoomingError("--rounds must be at least 1")
     if args.live and args.memory:
         raise LoomingError("--live and --memory are separate runs: give one of them")
     cfg, mode = config_from_args(args)
@@ -133,6 +211,9 @@ def run(args: argparse.Namespace) -> int:
                           f"bookkeeping {rec['bookkeeping']}")
                 continue
             for threads in args.threads:
+                if args.live and args.recording:
+                    _live_recording(args, data, label, cfg, mode, threads)
+                    continue
                 if args.live:
                     rec = bench.run_live(data, args.rate, args.frames, cfg, mode, threads,
                                          args.slow_ms)

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         centre_width = cfg.decision.centre_width
 
         def observer(frame, result, record) -> None:  # type: ignore[no-untyped-def]
-            recording.submit(FrameRecord(frame.image, result, risk=record.get("risk"),
+            recording.submit(FrameRecord(frame.image.copy(), result, risk=record.get("risk"),
                                          centre_width=centre_width))
 
     try:

@@ -191,15 +191,18 @@ def run_section(page: Page, folder: Path) -> Section:
                                     "frames dropped by the recorders": r.get("dropped")}))
     sec.body.append("</div></div>")
     timings = summary.get("timings_ms", {})
-    if timings:
-        rows = [(stage, t.get("median"), t.get("p99")) for stage, t in timings.items()]
-        sec.body.append("<h3>Time per stage</h3>" + table(["stage", "median (ms)", "p99 (ms)"],
-                                                          rows))
+    sec.body.append("<div class=\"cols\">")
     video = folder / "annotated.mp4"
     if video.exists():
-        sec.body.append(page.video(video, "annotated.mp4: the frames with the overlay (tracked "
-                                   "points and flow, foreground outline, obstacle boxes with "
-                                   "their time to contact, threat bars, command)."))
+        sec.body.append("<div>" + page.video(
+            video, "annotated.mp4: the frames with the overlay (tracked points and flow, "
+            "foreground outline, obstacle boxes with their time to contact, threat bars, "
+            "command).") + "</div>")
+    if timings:
+        rows = [(stage, t.get("median"), t.get("p99")) for stage, t in timings.items()]
+        sec.body.append("<div><h3>Time per stage</h3>"
+                        + table(["stage", "median (ms)", "p99 (ms)"], rows) + "</div>")
+    sec.body.append("</div>")
     for caption, data in run_figures(records):
         sec.body.append(image(data, caption))
     return sec
