@@ -1,7 +1,7 @@
 """The ``gaps`` strategy: the thesis's controller with a notion of free space, of being stuck and
 of the course.
 
-The thesis's controller (:class:`~looming.control.policy.Controller`, strategy ``sectors``)
+The thesis's controller (:class:`~looming.perception.decision.Controller`, strategy ``sectors``)
 knows three sectors and moves sideways until the centre clears; it has no notion of how wide an
 obstacle is or of the course it left. This one keeps its hysteresis and its sideways commands,
 works from the same inputs (the obstacle list and the sector threat), and adds:
@@ -33,7 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from looming.config import DecisionConfig
-from looming.control.policy import Controller, sector_threat
+from looming.perception.decision import Controller, sector_threat
 from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
 
 COLUMNS = 64  # columns of the free-space profile

@@ -7,8 +7,8 @@ import math
 import pytest
 
 from looming.config import Config, DecisionConfig, build
-from looming.control.gaps import GapController, column_threat, free_runs
-from looming.control.policy import Controller, make_controller, sector_threat
+from looming.perception.decision import Controller, make_controller, sector_threat
+from looming.perception.gaps import GapController, column_threat, free_runs
 from looming.types import Command, Obstacle, Threat
 
 W = 640  # px, 90 degrees: f = 320 px
