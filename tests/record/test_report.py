@@ -62,42 +62,11 @@ def test_a_run_report_renders_with_its_images_and_video(recorded, clip, tmp_path
     assert (tmp_path / "run.png").stat().st_size > 10_000
 
 
-#: a short flight (a few seconds of small frames) so that the test stays quick
-SHORT_SCENARIO = """
-name = "short-tree"
-description = "a tree 3.5 m ahead, the goal before it: a short flight for the report test"
-[drone]
-start = [0.0, 0.0, 1.0]
-speed_mps = 1.0
-radius_m = 0.3
-goal_x_m = 2.5
-max_time_s = 4.0
-[camera]
-width = 320
-height = 180
-hfov_deg = 90.0
-fps = 10.0
-latency_s = 0.0
-noise_std = 2.0
-[[obstacles]]
-kind = "tree"
-position = [3.5, 0.0]
-radius_m = 0.3
-height_m = 4.5
-texture = "bark"
-[scene]
-ground = "grass"
-backdrop_trees = 4
-[randomize]
-seed = 1
-"""
 
 
-def test_a_sim_output_report(tmp_path):
-    pytest.importorskip("panda3d")
+def test_a_sim_output_report(tmp_path, short_scenario):
     sim = tmp_path / "sim"
-    scenario = tmp_path / "short.toml"
-    scenario.write_text(SHORT_SCENARIO)
+    scenario = short_scenario
     assert main(["sim", str(scenario), "--runs", "1", "--out", str(sim), "--no-progress",
                  "--video"]) == 0
     assert main(["report", str(sim)]) == 0

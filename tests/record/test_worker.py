@@ -96,7 +96,7 @@ def test_a_failing_recorder_is_reported_and_the_others_go_on():
     assert bg.summary()["errors"] == {"broken": "OSError: disk full"}
 
 
-def test_the_recording_thread_runs_at_a_lower_priority():
+def test_with_priority_nice_the_recording_thread_runs_lower():
     import os
     import sys
 
@@ -111,7 +111,7 @@ def test_the_recording_thread_runs_at_a_lower_priority():
             seen["nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
 
     base = os.getpriority(os.PRIO_PROCESS, 0)
-    bg = Background([Nice()], lossless=True)
+    bg = Background([Nice()], lossless=True, priority="nice")
     bg.submit(FrameRecord(None, _result(0)))
     bg.close()
     assert seen["nice"] == min(19, base + 10)
@@ -142,3 +142,54 @@ def test_the_cli_says_which_extra_to_install(monkeypatch, tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "pip install 'looming[rerun]'" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("priority", "policy", "prio"), [
+    ("below", "SCHED_FIFO", 1), ("nice", "SCHED_OTHER", 0), ("same", "SCHED_FIFO", 2)])
+def test_under_a_real_time_loop(priority, policy, prio):
+    """One real-time step below the loop by default (never preempting it, never left holding the
+    GIL behind the machine's other work); ``nice``: not real-time at all."""
+    import os
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("per-thread scheduling by id is Linux's")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(2))
+    except PermissionError:
+        pytest.skip("needs the right to use SCHED_FIFO (root or CAP_SYS_NICE)")
+    seen = {}
+
+    class Policy(Recorder):
+        name = "policy"
+
+        def write(self, record):
+            tid = threading.get_native_id()
+            seen["policy"] = os.sched_getscheduler(tid)
+            seen["prio"] = os.sched_getparam(tid).sched_priority
+
+    try:
+        bg = Background([Policy()], lossless=True, priority=priority)
+        bg.submit(FrameRecord(None, _result(0)))
+        bg.close()
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO  # the loop's thread is untouched
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    assert (seen["policy"], seen["prio"]) == (getattr(os, policy), prio)
+
+
+def test_a_normal_loop_keeps_its_priority_for_the_recorders():
+    import os
+
+    seen = {}
+
+    class Nice(Recorder):
+        name = "nice"
+
+        def write(self, record):
+            seen["nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    bg = Background([Nice()], lossless=True)
+    bg.submit(FrameRecord(None, _result(0)))
+    bg.close()
+    assert seen["nice"] == os.getpriority(os.PRIO_PROCESS, 0)

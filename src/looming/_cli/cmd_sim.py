@@ -7,6 +7,12 @@ import sys
 from typing import Any
 
 from looming._cli.common import add_config_options, config_from_args, number
+from looming._cli.record_options import (
+    add_record_options,
+    finish_recording,
+    per_run,
+    start_recording,
+)
 
 #: what ``looming sim`` writes; an earlier run's files are removed first.
 SIM_OUTPUTS = ("results.json", "paths.png", "run_*.mp4")
@@ -29,6 +35,44 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", action="store_true", help="write DIR/run_K.mp4 with the overlays")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(p)
+    add_record_options(p, runs=True)
+
+
+def _scene(sc: Any, k: int, seed: int | None) -> Any:
+    """The obstacles of run ``k`` (as :func:`looming.sim.runner.fly` randomises them) and the
+    goal line, for the recorders' 3-D scene (moving obstacles at their start)."""
+    import math
+
+    from looming.record import Scene, SceneObject
+    from looming.sim.scenario import randomize
+
+    objects = []
+    for ob in randomize(sc, k, seed).obstacles:
+        size = ((2 * ob.radius_m, 2 * ob.radius_m, ob.height_m) if ob.kind == "tree"
+                else tuple(ob.size_m))
+        objects.append(SceneObject(ob.name, ob.kind, tuple(ob.position), size,  # type: ignore[arg-type]
+                                   math.radians(ob.yaw_deg)))
+    return Scene(tuple(objects), sc.drone.goal_x_m, sc.name)
+
+
+def _recording_hooks(bg: Any, writer: Any, centre_width: float) -> tuple[Any, Any]:
+    """``(on_frame, on_pose)`` for :func:`looming.sim.runner.fly`: each processed frame goes to
+    the recorders with the drone's true pose, and to the video writer."""
+    from looming.record import FrameRecord, Pose
+
+    state: dict[str, Any] = {}
+
+    def on_pose(st: Any) -> None:
+        state["pose"] = Pose(st.x, st.y, st.z, st.yaw, st.pitch, st.roll)
+
+    def on_frame(image: Any, result: Any) -> None:
+        if writer is not None:
+            writer(image, result)
+        if result is not None:
+            bg.submit(FrameRecord(image.copy(), result, pose=state.get("pose"),
+                                  centre_width=centre_width))
+
+    return on_frame, on_pose
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,11 +105,20 @@ def run(args: argparse.Namespace) -> int:
         write_json(out / "results.json", doc("running"))
         for k in range(args.runs):
             writer = VideoWriter(out / f"run_{k}.mp4", sc.camera.fps) if args.video else None
+            # simulated time waits for the recorders: every frame is recorded
+            recording = start_recording(per_run(args, k, args.runs), lossless=True)
             try:
-                res = runner.fly(sc, k, args.seed, mode, cfg, on_frame=writer)
+                on_frame, on_pose = writer, None
+                if recording is not None:
+                    recording.scene(_scene(sc, k, args.seed))
+                    on_frame, on_pose = _recording_hooks(recording, writer,
+                                                         cfg.decision.centre_width)
+                res = runner.fly(sc, k, args.seed, mode, cfg, on_frame=on_frame,
+                                 on_pose=on_pose)
             finally:
                 if writer is not None:
                     writer.close()
+                finish_recording(recording, None)
             results.append(res.to_json())
             # after every run: a stop, a crash or kill -9 keeps the runs that finished
             write_json(out / "results.json", doc("running"))

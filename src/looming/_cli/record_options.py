@@ -12,8 +12,11 @@ from typing import Any
 from looming.record import Background, RecordOptions
 
 
-def add_record_options(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("recording and live view (docs/record.md)")
+def add_record_options(p: argparse.ArgumentParser, runs: bool = False) -> None:
+    """The options; ``runs``: the command flies several runs (one file each: FILE_runK.mcap)."""
+    g = p.add_argument_group("recording and live view (docs/record.md)"
+                             + ("; with --runs N > 1 each run gets FILE_runK.mcap / .rrd"
+                                if runs else ""))
     g.add_argument("--record", metavar="FILE.mcap", default=None,
                    help="write every frame, its overlay, threat, command, risk, timings (and "
                    "what was sent, the vehicle's state, the 3-D scene where there are) to an MCAP "
@@ -42,6 +45,19 @@ def record_options(args: argparse.Namespace) -> RecordOptions:
                          foxglove_host=getattr(args, "foxglove_host", "127.0.0.1"),
                          foxglove_port=port, rerun=getattr(args, "rerun", False),
                          rerun_save=getattr(args, "rerun_save", None))
+
+
+def per_run(args: argparse.Namespace, k: int, runs: int) -> argparse.Namespace:
+    """``args`` with run ``k``'s file names (``flight_run3.mcap``) when there are several runs."""
+    if runs <= 1:
+        return args
+    out = argparse.Namespace(**vars(args))
+    for key in ("record", "rerun_save"):
+        value = getattr(args, key, None)
+        if value:
+            path = Path(value)
+            setattr(out, key, str(path.with_name(f"{path.stem}_run{k}{path.suffix}")))
+    return out
 
 
 def start_recording(args: argparse.Namespace, lossless: bool) -> Background | None:

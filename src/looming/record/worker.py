@@ -8,8 +8,12 @@ never waits for a disk or a network. For an offline run (a file read as fast as 
 goes) ``lossless=True`` makes :meth:`submit` wait for room instead, so that the recording holds
 every frame.
 
-The recording thread asks the kernel for a lower priority (``nice`` +10 on Linux): on a busy
-companion computer the flight loop gets the CPU first and the recording drops frames.
+The recording thread's priority (``priority``): by default one step *below* the thread that
+creates it when that one runs real-time (``chrt -f 10``: the recorders get ``SCHED_FIFO`` 9), and
+the same as it otherwise. Not lower: the recorders hold Python's GIL while they build messages,
+and a recording thread that the kernel leaves waiting for the CPU while it holds the GIL stalls
+the flight loop with it (measured in docs/performance.md). ``priority="nice"`` asks for ``nice``
++10 (and the normal scheduler) instead.
 """
 
 from __future__ import annotations
@@ -28,8 +32,9 @@ log = logging.getLogger(__name__)
 
 #: frames that may wait for the recorders before the oldest is dropped.
 DEFAULT_BUFFER_FRAMES = 4
-#: the recording thread's niceness (Linux; higher is lower priority).
+#: the niceness added with ``priority="nice"`` (Linux; higher is lower priority).
 RECORD_NICE = 10
+PRIORITIES = ("below", "nice", "same")
 
 
 class Background:
@@ -39,19 +44,23 @@ class Background:
         recorders: what to write each frame to, in order.
         buffer_frames: frames that may wait before the oldest is dropped.
         lossless: wait for room instead of dropping (offline runs).
-        nice: the thread's niceness (0: leave it).
+        priority: ``below`` (one real-time step below the creating thread, or the same when that
+            one is not real-time), ``nice`` (+10, never real-time) or ``same``.
 
     Use as a context manager or call :meth:`close`; both wait until the buffer is written.
     """
 
     def __init__(self, recorders: Sequence[Recorder], buffer_frames: int = DEFAULT_BUFFER_FRAMES,
-                 lossless: bool = False, nice: int = RECORD_NICE) -> None:
+                 lossless: bool = False, priority: str = "below") -> None:
         if buffer_frames < 1:
             raise ValueError("buffer_frames must be at least 1")
         self.recorders = list(recorders)
         self.buffer_frames = buffer_frames
         self.lossless = lossless
-        self.nice = nice
+        if priority not in PRIORITIES:
+            raise ValueError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
+        self.priority = priority
+        self._creator_tid = threading.get_native_id()
         self._queue: deque[FrameRecord | Scene] = deque()
         self._cond = threading.Condition()
         self._closed = False
@@ -87,18 +96,30 @@ class Background:
             self._cond.notify_all()
 
     # -- the recording thread ------------------------------------------------------------------
-    def _lower_priority(self) -> None:
-        if self.nice <= 0 or not sys.platform.startswith("linux"):
+    def _set_priority(self) -> None:
+        if self.priority == "same" or not sys.platform.startswith("linux"):
             return
-        try:  # on Linux a thread's id names it for setpriority; 19 is the lowest
-            tid = threading.get_native_id()
+        tid = threading.get_native_id()  # on Linux a thread's id names it for these calls
+        try:
+            policy = os.sched_getscheduler(self._creator_tid)
+            realtime = policy in (os.SCHED_FIFO, os.SCHED_RR)
+            if self.priority == "below":
+                if realtime:
+                    prio = os.sched_getparam(self._creator_tid).sched_priority
+                    if prio > 1:
+                        os.sched_setscheduler(tid, policy, os.sched_param(prio - 1))
+                    else:
+                        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+                return
+            if os.sched_getscheduler(tid) in (os.SCHED_FIFO, os.SCHED_RR):
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
             os.setpriority(os.PRIO_PROCESS, tid,
-                           min(19, os.getpriority(os.PRIO_PROCESS, tid) + self.nice))
+                           min(19, os.getpriority(os.PRIO_PROCESS, tid) + RECORD_NICE))
         except OSError as exc:  # pragma: no cover - a container may refuse
-            log.debug("could not lower the recording thread's priority: %s", exc)
+            log.debug("could not set the recording thread's priority: %s", exc)
 
     def _run(self) -> None:
-        self._lower_priority()
+        self._set_priority()
         while True:
             with self._cond:
                 self._cond.wait_for(lambda: bool(self._queue) or self._closed)

@@ -18,7 +18,7 @@ import numpy as np
 
 from looming.config import Config, Mode
 from looming.sim.camera import CameraModel
-from looming.sim.dynamics import Dynamics, check_rates
+from looming.sim.dynamics import DroneState, Dynamics, check_rates
 from looming.sim.render import Renderer
 from looming.sim.scenario import Scenario, load, randomize
 from looming.sim.world import World
@@ -57,7 +57,8 @@ class RunResult:
 def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         mode: Mode | str = Mode.PROPOSED, config: Config | None = None,
         script: Script | None = None,
-        on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None) -> RunResult:
+        on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None,
+        on_pose: Callable[[DroneState], None] | None = None) -> RunResult:
     """Fly run ``run_index`` of ``scenario`` (randomised by ``seed``).
 
     Args:
@@ -68,6 +69,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         config: pipeline configuration; ``decision.cruise_mps`` is set to ``drone.speed_mps``.
         script: fly this policy instead of the pipeline (tests, baselines).
         on_frame: called with every delivered frame (BGR) and its result (video writers).
+        on_pose: called with the drone's true state just before each ``on_frame`` (recorders).
     """
     from looming.perception.pipeline import Pipeline
 
@@ -110,6 +112,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
                         velocity = result.velocity
                         commands.append([round(t, 4), result.command.value])
                     dyn.set_command(velocity)
+                    if on_pose is not None:
+                        on_pose(st)
                     if on_frame is not None:
                         on_frame(image, result)
                     frames += 1
