@@ -21,6 +21,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    "started for the sweep (pip install 'looming[cluster]')")
     p.add_argument("--ray-address", default=None, metavar="ADDRESS",
                    help="join an existing Ray cluster: auto, HOST:6379 or ray://HOST:10001")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="STAGE.KEY=VALUE", help="fix one parameter for every task, as under "
+                   "[set] (repeatable), e.g. --set proximity.crop_at_edges=true")
     p.add_argument("--no-retry", action="store_true",
                    help="keep failed tasks as failed instead of running them again")
     p.add_argument("--dry-run", action="store_true",
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from looming.errors import LoomingError
     from looming.sweep import load, make, plan, run_sweep
 
-    spec = load(args.spec)
+    spec = load(args.spec, args.overrides)
     if args.workers is not None and args.workers < 1:
         raise LoomingError("--workers must be at least 1")
     if args.dry_run:
@@ -64,6 +67,11 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = run_sweep(spec, out, engine, on_record, on_start, retry_failed=not args.no_retry)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"looming: interrupted: the finished tasks are stored in {out}/results.jsonl; "
+              "the same command resumes the sweep", file=sys.stderr)
+        return 130
     finally:
         bar.close()
     print((out / "summary.md").read_text(encoding="utf-8"), end="")

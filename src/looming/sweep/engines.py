@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -25,6 +26,9 @@ OnRecord = Callable[[dict[str, Any]], None]
 
 
 def _init_worker() -> None:
+    # Ctrl-C is the driver's to handle (it stops the pool); a worker that saw it would report
+    # an interrupted task as its result
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     # each worker is one core: keep the numeric libraries from starting threads of their own
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
@@ -74,6 +78,11 @@ class ProcessEngine:
                         rec = failure(task, f"the worker process died: {type(exc).__name__}: "
                                       f"{exc}")
                     on_record(rec)
+        except KeyboardInterrupt:
+            # stop now: the running tasks are lost (a rerun does them), the stored ones are kept
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from looming.config import Config, Mode, from_dict, keys, load_toml
+from looming.config import Config, Mode, from_dict, keys, load_toml, parse_override
 from looming.errors import ConfigError, LoomingError
 
 if sys.version_info >= (3, 11):
@@ -155,6 +155,8 @@ class _Ctx:
         self.lines = _Lines(text)
 
     def error(self, table: str, key: str, msg: str) -> SpecError:
+        if not table:  # a top-level key names a table
+            table, key = key, ""
         n = self.lines.of(table, key)
         name = f"{table}.{key}" if key else table
         name = name or "the file"
@@ -271,8 +273,9 @@ def _random_settings(ctx: _Ctx, data: dict[str, Any], base: Config) -> list[dict
     return [{k: draws[k][i] for k in axes} for i in range(n)]
 
 
-def parse(text: str, path: str | Path = "<sweep>") -> Spec:
-    """A :class:`Spec` from the sweep file's text; relative paths are relative to ``path``."""
+def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None = None) -> Spec:
+    """A :class:`Spec` from the sweep file's text; relative paths are relative to ``path``.
+    ``overrides`` (``stage.key=value``, the command line's ``--set``) join ``[set]``."""
     p = Path(path)
     ctx = _Ctx(p, text)
     try:
@@ -314,6 +317,14 @@ def parse(text: str, path: str | Path = "<sweep>") -> Spec:
     fixed = _flatten(ctx, "set", data.get("set", {}))
     for k, v in fixed.items():
         _check_value(ctx, "set", k, v, base)
+    for text_ in overrides or []:
+        stage, key, value = parse_override(text_)
+        dotted = f"{stage}.{key}"
+        try:
+            from_dict({stage: {key: value}}, base)
+        except ConfigError as exc:
+            raise SpecError(f"--set {text_}: {exc}") from None
+        fixed[dotted] = value
     if fixed:
         base = from_dict(_nest(fixed), base)
 
@@ -433,8 +444,8 @@ def parse(text: str, path: str | Path = "<sweep>") -> Spec:
                 probe_sleep_s=float(probe_sleep), workers=workers)
 
 
-def load(path: str | Path) -> Spec:
-    """Read and validate a sweep file."""
+def load(path: str | Path, overrides: list[str] | None = None) -> Spec:
+    """Read and validate a sweep file (``overrides``: ``stage.key=value`` added to ``[set]``)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -442,7 +453,7 @@ def load(path: str | Path) -> Spec:
         raise SpecError(f"sweep file not found: {p}") from None
     except OSError as exc:
         raise SpecError(f"cannot read the sweep file {p}: {exc.strerror}") from None
-    return parse(text, p)
+    return parse(text, p, overrides)
 
 
 __all__ = ["EVALUATIONS", "EvalSpec", "Setting", "Spec", "SpecError", "load", "parse"]

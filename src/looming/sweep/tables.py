@@ -93,8 +93,8 @@ def _flight_rows(df: Any, group: list[str], axes: tuple[str, ...]) -> list[dict[
             row[f"{name}_lo"], row[f"{name}_hi"] = lo, hi
         for col in ("detour_m", "max_offset_m", "min_clearance_m", "avoid_fraction",
                     "first_avoid_s", "time_s", "wall_s"):
-            vals = ok[col].dropna() if col in ok else []
-            row[f"{col}_mean"] = float(vals.mean()) if len(vals) else math.nan
+            vals = ok[col].dropna() if col in ok else None
+            row[f"{col}_mean"] = float(vals.mean()) if vals is not None and len(vals) else math.nan
         out.append(row)
     return out
 
