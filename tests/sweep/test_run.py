@@ -132,3 +132,4 @@ def test_ctrl_c_keeps_what_is_stored_and_the_rerun_finishes(tmp_path: Path) -> N
     assert {x["key"] for x in lines} == {x["key"] for x in lines if x["status"] == "ok"}
     assert len({x["key"] for x in lines}) == 40
     assert os.path.exists(out / "summary.md")
+

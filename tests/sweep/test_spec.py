@@ -89,7 +89,7 @@ def test_the_repository_sweep_is_the_six_seed_comparison() -> None:
     ("[grid]\ndecision.on_treshold = [0.4]\n", "grid.decision.on_treshold (line 2): unknown "
      "configuration key; did you mean 'decision.on_threshold'?"),
     ("[probe]\ntasks = 1\n\n[grid]\ndecision.on_threshold = [0.4, 1.5]\n",
-     "grid.decision.on_threshold (line 5): must lie in [0, 1], got 1.5"),
+     "grid.decision.on_threshold (line 5): must be a number in [0, 1], got 1.5"),
     ("[flights]\nscenarios = ['single-tree']\nseeds = ['d', 7]\n",
      "flights.seeds (line 3): must hold integers >= 0 or \"scenario\""),
     ("[flights]\nscenarios = ['single-tre']\n", "flights.scenarios (line 2): unknown scenario "
@@ -144,7 +144,7 @@ def test_the_cli_prints_the_error_without_a_traceback(tmp_path: Path, capsys) ->
     p.write_text("[grid]\ndecision.on_threshold = ['high']\n")
     assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "grid.decision.on_threshold (line 2): must be a finite number" in err
+    assert "grid.decision.on_threshold (line 2): must be a number in [0, 1], got 'high'" in err
     assert "Traceback" not in err
 
 
@@ -154,7 +154,7 @@ def test_set_on_the_command_line_joins_the_set_table(tmp_path: Path) -> None:
     s = load(p, ["proximity.crop_at_edges=true", "decision.on_threshold=0.7"])
     assert s.base.proximity.crop_at_edges is True and s.base.decision.on_threshold == 0.7
     with pytest.raises(SpecError, match=r"--set decision.on_threshold=2: decision.on_threshold "
-                       r"must lie in \[0, 1\]"):
+                       r"must be a number in \[0, 1\]"):
         load(p, ["decision.on_threshold=2"])
     p.write_text("[grid]\ndecision.on_threshold = [0.6]\n[probe]\ntasks = 1\n")
     with pytest.raises(SpecError, match="is set twice"):

@@ -8,6 +8,7 @@ and hands each record back as soon as it finishes; only the place differs:
 
 from __future__ import annotations
 
+import itertools
 import logging
 import multiprocessing
 import os
@@ -17,12 +18,18 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
-from looming.errors import require
+from looming.errors import LoomingError, require
 from looming.sweep.tasks import failure, run_task
 
 log = logging.getLogger(__name__)
 
 OnRecord = Callable[[dict[str, Any]], None]
+
+
+def window(workers: int) -> int:
+    """Tasks handed out at a time: enough to keep every worker busy while results travel back,
+    few enough that a sweep of a million tasks holds only these in memory and in the queue."""
+    return 2 * workers + 8
 
 
 def _init_worker() -> None:
@@ -65,11 +72,15 @@ class ProcessEngine:
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)), mp_context=ctx,
                                    initializer=_init_worker)
         try:
-            pending: dict[Future[dict[str, Any]], dict[str, Any]] = {
-                pool.submit(run_task, t): t for t in tasks}
+            queue = iter(tasks)
+            pending: dict[Future[dict[str, Any]], dict[str, Any]] = {}
+            for t in itertools.islice(queue, window(self.workers)):
+                pending[pool.submit(run_task, t)] = t
             self.startup_s = time.perf_counter() - t0
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for t in itertools.islice(queue, len(done)):
+                    pending[pool.submit(run_task, t)] = t
                 for fut in done:
                     task = pending.pop(fut)
                     try:
@@ -101,26 +112,29 @@ class RayEngine:
     def run(self, tasks: list[dict[str, Any]], on_record: OnRecord) -> None:
         ray = require("ray", "ray", "cluster", "looming sweep --ray")
         t0 = time.perf_counter()
-        if self.address:
-            try:
+        try:
+            if self.address:
                 ray.init(address=self.address, logging_level=logging.WARNING,
                          log_to_driver=False)
-            except (ConnectionError, RuntimeError, ValueError) as exc:
-                from looming.errors import LoomingError
-
-                raise LoomingError(f"cannot join the Ray cluster at {self.address}: "
-                                   f"{str(exc).splitlines()[0]}") from None
-        else:
-            ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
-                     logging_level=logging.WARNING, log_to_driver=False)
+            else:
+                ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
+                         logging_level=logging.WARNING, log_to_driver=False)
+        except (ConnectionError, RuntimeError, ValueError, OSError) as exc:
+            where = f"join the Ray cluster at {self.address}" if self.address else \
+                "start a local Ray instance"
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise LoomingError(f"cannot {where}: {first}") from None
         try:
             self.workers = int(ray.cluster_resources().get("CPU", 1))
             remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
-            pending = {remote.remote(t): t for t in tasks}
+            queue = iter(tasks)
+            pending = {remote.remote(t): t for t in itertools.islice(queue, window(self.workers))}
             self.startup_s = time.perf_counter() - t0
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=min(len(pending), 16),
                                    timeout=0.5)
+                for t in itertools.islice(queue, len(done)):
+                    pending[remote.remote(t)] = t
                 for ref in done:
                     task = pending.pop(ref)
                     try:
