@@ -119,3 +119,15 @@ def test_the_summary_counts_failures_apart_from_the_rates() -> None:
     assert pooled["avoided_rate"] == pytest.approx(2 / 3)
     assert (pooled["avoided_lo"], pooled["avoided_hi"]) == pytest.approx(wilson(2, 3))
     assert pooled["collisions"] == 1
+
+
+def test_flight_figures_from_a_path() -> None:
+    # a dogleg: 3 m ahead, 1 m left, 3 m ahead (rows t, x, y, yaw as RunResult gives them)
+    r = {"success": True, "end": "goal", "obstacles_avoided": 1, "obstacles_total": 1,
+         "time_s": 7.0, "path": [[0, 0, 0, 0], [3, 3, 0, 0], [4, 3, 1, 0], [7, 6, 1, 0]],
+         "commands": [[0, "forward"], [3, "left"], [4, "forward"], [6, "forward"]]}
+    m = tasks_mod.flight_metrics(r)
+    assert m["path_m"] == 7.0
+    assert m["detour_m"] == pytest.approx(7.0 - 37 ** 0.5, abs=1e-4)
+    assert m["max_offset_m"] == 1.0
+    assert (m["avoid_fraction"], m["first_avoid_s"]) == (0.25, 3.0)

@@ -135,8 +135,8 @@ def flight_metrics(r: dict[str, Any]) -> dict[str, Any]:
     path = r.get("path") or []
     length, offset = 0.0, 0.0
     if len(path) >= 2:
-        for (_, x0, y0), (_, x1, y1) in zip(path, path[1:], strict=False):
-            length += math.hypot(x1 - x0, y1 - y0)
+        for a, b in zip(path, path[1:], strict=False):  # rows [t_s, x_m, y_m, ...]
+            length += math.hypot(b[1] - a[1], b[2] - a[2])
         straight = math.hypot(path[-1][1] - path[0][1], path[-1][2] - path[0][2])
         offset = max(abs(p[2] - path[0][2]) for p in path)
         detour = max(0.0, length - straight)
