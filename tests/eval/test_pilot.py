@@ -114,3 +114,22 @@ def test_lead_matches_the_frame_order_lead_when_there_is_no_gap():
     assert lead(b("0011111"), labels, np.arange(7)) == 2
     assert lead(b("1000011"), labels, np.arange(7)) == -1
     assert lead(b("0011111"), b("0000000"), np.arange(7)) is None
+
+
+def test_contact_at_the_first_frame_and_a_sequence_of_only_label_1():
+    labels = b("1111")
+    d = sequence_metrics(b("1111"), labels, np.arange(1, 5), 10.0, 3.0)
+    assert d["warned"] == 1 and d["lead_frames"] == 0 and d["clear_frames"] == 0
+    assert d["false_alarm_rate"] is None and d["warning_onset_clear"] is False
+    d = sequence_metrics(b("0011"), labels, np.arange(1, 5), 10.0, 3.0)
+    assert d["late"] == 1 and d["lead_frames"] == -2
+
+
+def test_a_second_run_of_label_1_does_not_make_a_second_event():
+    # test_2's labels turn 1, back to 0 and 1 again: one approach, its contact the first 1
+    labels = b("000011100011")
+    d = sequence_metrics(b("000000000011"), labels, np.arange(12), 10.0, 0.1)
+    assert d["events"] == 1 and d["contact_frame"] == 4
+    assert d["late"] == 1 and d["lead_frames"] == -6
+    # label-0 frames after the contact are not clear: no false alarms there
+    assert d["clear_frames"] == 3 and d["false_alarm_frames"] == 0
