@@ -272,6 +272,8 @@ class DecisionConfig:
         unit="m", lo=0.0, hi=50.0)
     return_lateral_mps: float = param(0.4, "gaps: sideways speed back to the course", unit="m/s",
                                       lo=0.0, hi=20.0)
+    settle_s: float = param(0.3, "gaps: the way ahead stays clear this long at the target offset "
+                            "before going on", unit="s", lo=0.0, hi=10.0)
     max_detour_m: float = param(8.0, "gaps: stop and look around beyond this offset from the course",
                                 unit="m", lo=0.5, hi=100.0)
     stop_hover_s: float = param(0.5, "gaps: hover this long when everything ahead is blocked, "

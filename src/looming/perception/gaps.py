@@ -89,6 +89,7 @@ class GapController(Controller):
         self._yaw_at_stop = 0.0
         self._stop_distance_m = self.cfg.ttc_threat_s * max(self.cfg.cruise_mps, 0.2)
         self._no_gap = False
+        self._settled_since: float | None = None
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -194,6 +195,17 @@ class GapController(Controller):
                     self._target_y = self.y_m + shift
             if abs(self.y_m) > c.max_detour_m and threat.centre >= c.off_threshold:
                 return self._stop(t_s, obstacles)  # larger than it looked: look around
+            reached = self._target_y is not None and (self._target_y - self.y_m) * side <= 0.05
+            if reached and threat.centre < c.off_threshold:
+                if self._settled_since is None:
+                    self._settled_since = t_s
+                if t_s - self._settled_since >= c.settle_s:  # at the gap, the way clear: go
+                    self._side, self._side_until = cmd, t_s + c.side_memory_s
+                    self._settled_since, self._target_y = None, None
+                    self._clear_since = None
+                    return self._forward(threat)
+            else:
+                self._settled_since = None
             return self._out(cmd, out.velocity)
         # forward: the thesis's rule ended the avoidance; not before the target offset
         if before in (Command.LEFT, Command.RIGHT) and self._target_y is not None:
