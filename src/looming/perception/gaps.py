@@ -7,7 +7,7 @@ obstacle is or of the course it left. This one keeps its hysteresis and its side
 works from the same inputs (the obstacle list and the sector threat), and adds:
 
 * **free space per column**: each obstacle's threat is spread over the image columns its box
-  covers (a column is blocked at ``on_threshold``, what starts an avoidance). The vehicle needs ``footprint_m`` to either
+  covers (a column is blocked at ``off_threshold``). The vehicle needs ``footprint_m`` to either
   side at the obstacle's distance (its time to contact times the cruise speed): an angle. A gap
   is a run of unblocked columns at least that wide, or one at the edge of the view (the way past
   the obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
@@ -119,7 +119,7 @@ class GapController(Controller):
         mid = (edges[:-1] + edges[1:]) / 2.0
         c0 = width_px * (1.0 - c.centre_width) / 2.0
         floor = np.asarray(extra)[np.digitize(mid, [c0, width_px - c0])]
-        blocked = np.maximum(col, floor) >= c.on_threshold
+        blocked = np.maximum(col, floor) >= c.off_threshold
         if not blocked.any():
             return 0.0
         ang = np.arctan((width_px / 2.0 - edges) / self._focal_px(width_px))  # left positive
