@@ -259,8 +259,8 @@ class DecisionConfig:
 
     strategy: str = param(
         "sectors", "controller: sectors (thesis 5.3: left/centre/right, sideways until the centre "
-        "clears) or gaps (free space per column, gaps taken, hover and turn when blocked, course "
-        "return; docs/simulator.md)", choices=("sectors", "gaps"),
+        "clears) or gaps (free space per column, hover and turn, course return; an option: "
+        "docs/simulator.md)", choices=("sectors", "gaps"),
     )
     hfov_deg: float = param(90.0, "horizontal field of view of the camera (gaps: column bearings)",
                             unit="deg", lo=10.0, hi=170.0)

@@ -12,13 +12,13 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   is a run of unblocked columns at least that wide, or one at the edge of the view (the way past
   the obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
   and the distance from the course it leaves the vehicle at), and sets a **target offset**: the
-  move that puts the footprint inside the gap at the obstacle's distance. The avoidance ends when
-  the centre has been clear for ``hold_s`` *and* the target is reached, so a wide obstacle's end
-  is cleared, and it is bounded by the obstacle's measured extent (and ``max_detour_m``), not by
-  how long the threat lingers;
-* **hover, then turn, when everything ahead is blocked**: after ``stop_hover_s`` it yaws at
-  ``scan_yaw_rate_radps`` toward the course side first (up to ``scan_max_deg``, then the other
-  way); when the centre clears it moves on that way;
+  move that puts the footprint inside the gap at the obstacle's distance. The avoidance ends at
+  the target once the centre has stayed clear ``settle_s``, and not before the target even when
+  the thesis's rule (clear for ``hold_s``) would end it: the move is bounded by the obstacle's
+  measured extent (and ``max_detour_m``), not by how long the threat lingers;
+* **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
+  ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
+  the other way) until what blocked the view has left it, and flies on along the new heading;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
