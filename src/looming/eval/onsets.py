@@ -2,7 +2,8 @@
 
 At each onset (the command leaves ``forward``) :func:`capture` keeps a small picture of the
 frame with the obstacle boxes that raised the centre threat to ``decision.on_threshold``
-(red: expansion, the obstacle is approaching; orange: flow, near points), the other obstacles
+and the tracked points inside them (red: expansion, the obstacle is approaching; orange: flow,
+near points; the label gives the time to contact, the scale and the number of points), the other obstacles
 thin and grey, and the centre sector's edges. When no obstacle reaches the threshold in the
 centre, the lost-track cue did (the tracks in the centre were lost): the cause says so.
 :func:`captioned` adds a caption strip under a picture and :func:`contact_sheet` lays several
@@ -65,8 +66,8 @@ class Onset:
 
 def _box_label(ob: Obstacle) -> str:
     if ob.approaching and math.isfinite(ob.ttc_s):
-        return f"ttc {ob.ttc_s:.1f}s x{ob.scale:.2f}"
-    return f"near {ob.near_fraction:.0%}"
+        return f"ttc {ob.ttc_s:.1f}s x{ob.scale:.2f} {ob.n_points}pt"
+    return f"near {ob.near_fraction:.0%} {ob.n_points}pt"
 
 
 def capture(grey: np.ndarray, result: FrameResult, config: Config, index: int,
@@ -114,9 +115,15 @@ def _draw(grey: np.ndarray, result: FrameResult, causing: list[int],
             continue
         x, y, bw, bh = (round(v * k) for v in ob.bbox_px)
         cv2.rectangle(img, (x, y), (x + bw, y + bh), GREY, 1)
+    pts = result.points
     for i in causing:
         ob = result.obstacles[i]
         colour = RED if ob.approaching else ORANGE
+        x0, y0, w0, h0 = ob.bbox_px
+        inside = pts[(pts[:, 0] >= x0) & (pts[:, 0] <= x0 + w0) & (pts[:, 1] >= y0)
+                     & (pts[:, 1] <= y0 + h0)] if pts.size else pts
+        for px, py in (inside * k).astype(int):  # the tracked points the box was made of
+            cv2.circle(img, (int(px), int(py)), 2, colour, -1)
         x, y, bw, bh = (round(v * k) for v in ob.bbox_px)
         cv2.rectangle(img, (x, y), (x + bw, y + bh), colour, 2)
         _text(img, _box_label(ob), (x + 2, max(11, y - 3)), colour)
