@@ -13,8 +13,8 @@ from typing import Any
 
 from looming.config import Config, Mode
 from looming.control.failsafe import SafeOutput
-from looming.control.loop import FlightLoop
 from looming.errors import LoomingError
+from looming.flight.loop import FlightLoop
 from looming.perception.pipeline import Pipeline
 from looming.sources.files import open_source
 from looming.types import FrameResult

@@ -49,12 +49,14 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
 
 
 def texture_frames(n: int, size: tuple[int, int] = (240, 320), seed: int = 0) -> list[np.ndarray]:
-    """``n`` BGR frames of one static random texture (the pipeline says forward on them)."""
+    """``n`` BGR frames of one static random texture with a live sensor's noise (+-2 grey
+    levels, so no two frames are equal: a repeated frame is a frozen camera). The pipeline says
+    forward on them."""
     rng = np.random.default_rng(seed)
     h, w = size
-    small = rng.integers(0, 255, (h // 8, w // 8, 3), dtype=np.uint8)
+    small = rng.integers(3, 252, (h // 8, w // 8, 3), dtype=np.uint8)
     img = np.kron(small, np.ones((8, 8, 1), np.uint8))
-    return [img.copy() for _ in range(n)]
+    return [(img + rng.integers(-2, 3, img.shape)).astype(np.uint8) for _ in range(n)]
 
 
 def read_clip(path: Path = CLIP, max_frames: int | None = None) -> tuple[list[np.ndarray], float]:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from peerkit import texture_frames, write_frames
 
-from looming.control.loop import FlightLoop
+from looming.flight.loop import FlightLoop
 from looming.perception.pipeline import Pipeline
 from looming.sources.base import Frame, Source
 
