@@ -52,11 +52,10 @@ from typing import IO, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from looming.config import Config
+from looming.config import Config, Mode
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
 from looming.flight.clock import SimClock, WallClock
-from looming.perception.pipeline import Pipeline
 from looming.runner import RunStats
 from looming.sources.base import Frame, Source
 from looming.sources.files import LatestFrame
@@ -74,6 +73,14 @@ class Clock(Protocol):
     def now(self) -> float: ...
 
     def sleep(self, dt_s: float) -> None: ...
+
+
+class Perception(Protocol):
+    """What the loop needs of a pipeline (:class:`~looming.perception.pipeline.Pipeline`)."""
+
+    mode: Mode
+
+    def process(self, image: np.ndarray, t_s: float, frame: int) -> FrameResult: ...
 
 
 @runtime_checkable
@@ -159,7 +166,7 @@ class FlightLoop:
         observers: output sinks, called with every :class:`FrameEvent` (see the module text).
     """
 
-    def __init__(self, pipeline: Pipeline, source: Source, vehicle: Vehicle | None,
+    def __init__(self, pipeline: Perception, source: Source, vehicle: Vehicle | None,
                  config: Config, out_dir: str | Path | None = None, *,
                  clock: Clock | None = None, dry_run: bool = False,
                  takeoff: bool = True, duration_s: float | None = None, pace: bool = True,
@@ -491,8 +498,8 @@ class FlightLoop:
                     self.stop(f"flight time of {self.duration_s:g} s reached")
                 if not self._stop_reason:
                     frame = self.source.poll(now)
-                    if frame is not None:
-                        self.process(frame, now, stats)
+                    if frame is not None:  # stamped on this clock: its age counts from capture
+                        self.process(frame, min(now, frame.t_s), stats)
                 if self._stop_reason or now >= next_tick - 1e-9:
                     if self.tick().health is Health.LANDING:
                         return

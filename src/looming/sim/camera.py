@@ -1,5 +1,6 @@
 """The camera model between the renderer and the pipeline: latency (frames delivered late),
-sensor noise, exposure changes and motion blur.
+sensor noise, exposure changes and motion blur; and :class:`SimCamera`, the simulator's camera
+as a frame source in simulated time.
 
 Defaults (``[camera]``) are like the AR.Drone 2.0 front camera as streamed to the thesis's laptop:
 640x360, about 15 fps, about 90 degrees.
@@ -9,10 +10,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
+from looming.errors import LoomingError
+from looming.sim.faults import Faults
 from looming.sim.scenario import CameraSpec
+from looming.sources.base import Frame, Source
 
 
 def latency_frames(spec: CameraSpec) -> int:
@@ -82,3 +87,92 @@ class CameraModel:
         if len(self._queue) <= self._delay:
             return None
         return self._queue.popleft()
+
+
+class SimCamera(Source):
+    """The simulator's camera as a :class:`~looming.sources.base.Source` in simulated time
+    (:class:`~looming.flight.loop.SimulatedSource`): at every camera period it renders the
+    vehicle's pose (blur renders along its recent path), passes the renders through the
+    :class:`CameraModel` and the run's frame faults, and delivers the newest frame due.
+
+    Args:
+        model: the camera model (latency, noise, exposure, blur).
+        render: ``render(x, y, z, yaw, pitch, roll) -> BGR image``.
+        pose_at: ``pose_at(t_s) -> (x, y, z, yaw, pitch, roll)`` of the vehicle.
+        steps_per_frame: physics steps per camera period.
+        step_s: one physics step, s.
+        faults: the run's faults (``drop``, ``latency``, ``frozen``, ``black``, ``white``,
+            ``exposure``).
+    """
+
+    live = True
+
+    def __init__(self, model: CameraModel, render: Callable[..., np.ndarray],
+                 pose_at: Callable[[float], tuple[float, ...]], steps_per_frame: int,
+                 step_s: float, faults: Faults | None = None, name: str = "sim") -> None:
+        self.model, self.render, self.pose_at = model, render, pose_at
+        self.steps_per_frame, self.step_s = steps_per_frame, step_s
+        self.faults = faults
+        self.name = f"sim:{name}"
+        self.fps = model.spec.fps
+        self.captures = 0      # camera periods
+        self.delivered = 0     # frames handed to the loop
+        self.dropped = 0       # lost to a fault, or overtaken while late
+        self._last_step = -1
+        self._index = 0
+        self._pending: list[tuple[float, Frame]] = []  # (delivery time, frame), in order
+        self._last_good: np.ndarray | None = None
+        self._last_index = -1
+
+    def frames(self) -> Iterator[Frame]:
+        raise LoomingError("the simulator's camera delivers frames in simulated time: fly it "
+                           "with looming.flight.FlightLoop on a SimClock (looming.sim.runner)")
+
+    def _capture(self, t_s: float) -> None:
+        images = [self.render(*self.pose_at(t_s - dt)) for dt in self.model.exposure_offsets_s()]
+        self.captures += 1
+        delivered = self.model.capture(images, t_s)
+        if delivered is None:
+            return
+        image, t_cap = delivered
+        index, self._index = self._index, self._index + 1
+        f = self.faults
+        if f is not None:
+            if f.active("drop", t_s):
+                self.dropped += 1
+                return
+            if f.active("frozen", t_s) and self._last_good is not None:
+                image = self._last_good
+            else:
+                self._last_good = image
+            if f.active("black", t_s):
+                image = np.zeros_like(image)
+            elif f.active("white", t_s):
+                image = np.full_like(image, 255)
+            exposure = f.active("exposure", t_s)
+            if exposure is not None:
+                image = np.clip(image.astype(np.float32) * exposure.gain + 0.5, 0,
+                                255).astype(np.uint8)
+            late = f.active("latency", t_s)
+            delay = late.latency_s if late is not None else 0.0
+        else:
+            delay = 0.0
+        self._pending.append((t_s + delay, Frame(image, t_cap, index)))
+
+    def poll(self, t_s: float) -> Frame | None:
+        step = int(round(t_s / self.step_s))
+        if step % self.steps_per_frame == 0 and step != self._last_step:
+            self._last_step = step
+            self._capture(t_s)
+        due = [f for d, f in self._pending if d <= t_s + 1e-9]
+        if not due:
+            return None
+        self._pending = [p for p in self._pending if p[0] > t_s + 1e-9]
+        newest = max(due, key=lambda f: f.index)
+        if newest.index <= self._last_index:  # overtaken by a newer frame already delivered
+            self.dropped += len(due)
+            return None
+        self.dropped += len(due) - 1  # latest frame only
+        self._last_index = newest.index
+        self.delivered += 1
+        return newest

@@ -1,20 +1,24 @@
 """Velocity-tracking vehicle model: the body velocity follows the commanded one with a
 first-order lag (time constant ``tau_s``), with acceleration, speed and yaw-rate limits.
 
-It takes the same :class:`~looming.types.Velocity` (body FLU) that real vehicles take. The physics
+It takes the same :class:`~looming.types.Velocity` (body FLU) that real vehicles take, and
+:class:`SimVehicle` is it behind the :class:`~looming.vehicles.base.Vehicle` interface. The physics
 rate is separate from the camera and control rates; :func:`check_rates` makes sure it divides.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from looming.errors import LoomingError
+from looming.sim.faults import Faults
 from looming.sim.scenario import DroneSpec
 from looming.types import Velocity
+from looming.vehicles.base import Vehicle, VehicleState
 
 
 def check_rates(physics_hz: float, *rates_hz: float) -> list[int]:
@@ -106,3 +110,86 @@ class Dynamics:
         st.pitch = self._tilt[0] + self._wobble[0]
         st.roll = self._tilt[1] + self._wobble[1]
         return st
+
+
+class SimVehicle(Vehicle):
+    """The simulated drone as a :class:`~looming.vehicles.base.Vehicle`: its :class:`Dynamics`,
+    stepped by the simulation (:meth:`step`), with the pose history the camera renders from.
+
+    It is already in the air (``takeoff`` does nothing). ``land`` descends at
+    :attr:`LAND_MPS` from where it is. While a ``link`` fault lasts it reports the link lost and
+    receives nothing; like a real flight controller it then holds its last set-point for
+    :attr:`HOLD_S` and hovers after that (PX4's offboard loss, the AR.Drone's watchdog). A landing
+    requested while the link is down reaches it when the link is back (the loop's land command is
+    repeated like a ROS node's).
+    """
+
+    name = "sim"
+    #: descent rate when landing, m/s.
+    LAND_MPS = 0.5
+    #: without a command for this long the vehicle hovers by itself, s.
+    HOLD_S = 0.5
+    #: pose rows kept for the camera's blur renders and latency.
+    HISTORY = 32
+
+    def __init__(self, dynamics: Dynamics, faults: Faults | None = None,
+                 history: int = HISTORY) -> None:
+        self.dyn = dynamics
+        self.faults = faults
+        self.t_s = 0.0
+        self.link_ok = True
+        self.landing = False
+        self._land_pending = False
+        self._last_command_s = 0.0
+        st = dynamics.state
+        self.history: deque[tuple[float, ...]] = deque(
+            [(0.0, st.x, st.y, st.z, st.yaw, st.pitch, st.roll)], maxlen=max(2, history))
+
+    def connect(self) -> None:
+        pass
+
+    def takeoff(self) -> None:
+        pass
+
+    def land(self) -> None:
+        if not self.link_ok:
+            self._land_pending = True
+            return
+        self._start_landing()
+
+    def _start_landing(self) -> None:
+        self.landing, self._land_pending = True, False
+        self.dyn.set_command(Velocity(0.0, 0.0, -self.LAND_MPS, 0.0))
+
+    def emergency_stop(self) -> None:
+        self._start_landing()
+
+    def send_velocity(self, velocity: Velocity) -> None:
+        if not self.link_ok or self.landing:
+            return
+        self.dyn.set_command(velocity)
+        self._last_command_s = self.t_s
+
+    def state(self) -> VehicleState:
+        return VehicleState(link_ok=self.link_ok, flying=self.dyn.state.z > 0.0, mode="sim")
+
+    def step(self, t_s: float) -> DroneState:
+        """Advance the physics one step, to ``t_s``."""
+        st = self.dyn.step()
+        self.t_s = t_s
+        self.history.append((t_s, st.x, st.y, st.z, st.yaw, st.pitch, st.roll))
+        if self.faults is not None and self.faults.has("link"):
+            self.link_ok = self.faults.active("link", t_s) is None
+            if self.link_ok and self._land_pending:
+                self._start_landing()
+            elif (not self.link_ok and not self.landing
+                  and t_s - self._last_command_s >= self.HOLD_S):
+                self.dyn.set_command(Velocity())
+        return st
+
+    def pose_at(self, t_s: float) -> tuple[float, ...]:
+        """The pose ``(x, y, z, yaw, pitch, roll)`` at ``t_s`` (the nearest earlier step kept)."""
+        for row in reversed(self.history):
+            if row[0] <= t_s + 1e-9:
+                return row[1:]
+        return self.history[0][1:]

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from looming.errors import LoomingError
+from looming.sim.faults import FAULT_BOUNDS, FAULT_KINDS, FaultSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -121,6 +122,7 @@ class Scenario:
     scene: SceneSpec = field(default_factory=SceneSpec)
     randomize: RandomizeSpec = field(default_factory=RandomizeSpec)
     source: str = ""
+    faults: tuple[FaultSpec, ...] = ()
 
     def with_overrides(self, **tables: dict[str, Any]) -> Scenario:
         """A copy with some keys of ``drone``, ``camera``, ``scene`` or ``randomize`` replaced."""
@@ -166,7 +168,8 @@ def randomize(scenario: Scenario, run: int, seed: int | None = None) -> RunSetup
 
 _TABLE_TYPES = {"drone": DroneSpec, "camera": CameraSpec, "scene": SceneSpec,
                 "randomize": RandomizeSpec}
-_TOP_KEYS = ("name", "description", "drone", "camera", "obstacles", "scene", "randomize")
+_TOP_KEYS = ("name", "description", "drone", "camera", "obstacles", "scene", "randomize",
+             "faults")
 _REQUIRED = {
     "drone": ("start", "speed_mps", "radius_m", "goal_x_m", "max_time_s"),
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
@@ -180,14 +183,15 @@ class _Lines:
 
     def __init__(self, text: str) -> None:
         self.rows: list[tuple[str, int, str]] = []  # (table path, line, key)
-        table, n_obstacles = "", 0
+        table = ""
+        counts: dict[str, int] = {}
         for i, raw in enumerate(text.splitlines(), 1):
             line = raw.split("#", 1)[0].strip()
             if line.startswith("[["):
                 name = line.strip("[] ")
-                if name == "obstacles":
-                    table = f"obstacles[{n_obstacles}]"
-                    n_obstacles += 1
+                if name in ("obstacles", "faults"):
+                    table = f"{name}[{counts.get(name, 0)}]"
+                    counts[name] = counts.get(name, 0) + 1
                 else:
                     table = name
                 self.rows.append((table, i, ""))
@@ -306,6 +310,42 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
     return ObstacleSpec(**values)
 
 
+_FAULT_KEYS = {"latency": ("latency_s",), "exposure": ("gain",)}
+
+
+def _fault(src: str, lines: _Lines, i: int, data: Any) -> FaultSpec:
+    table = f"faults[{i}]"
+    if not isinstance(data, dict):
+        raise _fail(src, lines, "", table, "must be a table")
+    kind = data.get("kind")
+    if kind not in FAULT_KINDS:
+        raise _fail(src, lines, table, "kind", f"must be one of {', '.join(FAULT_KINDS)}, "
+                    f"got {kind!r}")
+    if "start_s" not in data:
+        raise ScenarioError(f"{src}: [[faults]] #{i + 1} ({kind}){_where(lines, table, '')} is "
+                            "missing the required key 'start_s'")
+    if "duration_s" not in data and "rate" not in data:
+        raise ScenarioError(f"{src}: [[faults]] #{i + 1} ({kind}){_where(lines, table, '')} "
+                            "needs a duration_s or a rate")
+    allowed = ["kind", "start_s", "duration_s", "rate", *_FAULT_KEYS.get(kind, ())]
+    values: dict[str, Any] = {"kind": kind}
+    for key, value in data.items():
+        if key == "kind":
+            continue
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(allowed)}"
+            raise _fail(src, lines, table, key, f"is not a key of a {kind} fault{hint}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise _fail(src, lines, table, key, f"must be a number, got {value!r}")
+        lo, hi = FAULT_BOUNDS[key]
+        if not lo <= value <= hi or (key in ("rate", "latency_s") and value <= 0):
+            low = f"above {lo:g}" if key in ("rate", "latency_s") else f"at least {lo:g}"
+            raise _fail(src, lines, table, key, f"must be {low} and at most {hi:g}, got {value!r}")
+        values[key] = float(value)
+    return FaultSpec(**values)
+
+
 def parse(text: str, source: str = "<scenario>") -> Scenario:
     """A :class:`Scenario` from TOML text; ``source`` names it in error messages."""
     try:
@@ -332,6 +372,10 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     obs = tuple(_obstacle(source, lines, i, ob) for i, ob in enumerate(obstacles))
     obs = tuple(dataclasses.replace(o, name=o.name or f"{o.kind} {i + 1}")
                 for i, o in enumerate(obs))
+    faults = data.get("faults", [])
+    if not isinstance(faults, list):
+        raise _fail(source, lines, "", "faults", "must be an array of tables [[faults]]")
+    fault_specs = tuple(_fault(source, lines, i, f) for i, f in enumerate(faults))
     r = tables["randomize"]
     for key in ("start_y_m", "start_x_m"):
         lo, hi = getattr(r, key)
@@ -341,7 +385,7 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     if d.goal_x_m <= d.start[0]:
         raise _fail(source, lines, "drone", "goal_x_m", "must lie ahead of the start (x)")
     return Scenario(name=data["name"], description=data["description"], obstacles=obs,
-                    source=source, **tables)
+                    source=source, faults=fault_specs, **tables)
 
 
 def builtin_names() -> list[str]:
