@@ -40,7 +40,6 @@ counts. ``dry_run`` sends nothing and logs what would have been sent.
 
 from __future__ import annotations
 
-import json
 import logging
 import signal
 import threading
@@ -48,14 +47,16 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from looming.bounds import check_number
 from looming.config import Config, Mode
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
 from looming.flight.clock import SimClock, WallClock
+from looming.outputs import JsonlWriter, prepare_dir, write_json
 from looming.runner import RunStats
 from looming.sources.base import Frame, Source
 from looming.sources.files import LatestFrame
@@ -63,6 +64,17 @@ from looming.types import Command, ControlOutput, FrameResult, Velocity
 from looming.vehicles.base import Vehicle
 
 log = logging.getLogger(__name__)
+
+#: what a flight writes; an earlier flight's files in the same folder are removed first.
+FLY_OUTPUTS = ("frames.jsonl", "sent.jsonl", "summary.json")
+#: the range of ``duration_s`` (``looming fly --duration``): a limit that is always on.
+MIN_DURATION_S, MAX_DURATION_S = 0.1, 86400.0
+
+
+def _signal_reason(exc: KeyboardInterrupt) -> str:
+    """``Ctrl-C`` for SIGINT, else the signal's name (``SIGHUP``)."""
+    name = getattr(exc, "signame", "SIGINT")
+    return "Ctrl-C" if name == "SIGINT" else name
 
 
 class Clock(Protocol):
@@ -123,13 +135,14 @@ Observer = Callable[[FrameEvent], None]
 
 
 class JsonlObserver:
-    """Writes each frame's record as one JSON line (``frames.jsonl``)."""
+    """Writes each frame's record as one JSON line (``frames.jsonl``, durable: see
+    :class:`looming.outputs.JsonlWriter`)."""
 
-    def __init__(self, stream: IO[str]) -> None:
-        self.stream = stream
+    def __init__(self, writer: JsonlWriter) -> None:
+        self.writer = writer
 
     def __call__(self, event: FrameEvent) -> None:
-        self.stream.write(json.dumps(event.record) + "\n")
+        self.writer.write(event.record)
 
 
 def _sent_json(safe: SafeOutput, velocity: Velocity) -> dict[str, Any]:
@@ -175,6 +188,8 @@ class FlightLoop:
                  observers: list[Observer] | None = None) -> None:
         if vehicle is None and not dry_run:
             raise LoomingError("a flight needs a vehicle unless it is a dry run")
+        if duration_s is not None:  # NaN would switch the flight-time limit off
+            check_number("duration_s", duration_s, MIN_DURATION_S, MAX_DURATION_S, unit="s")
         self.clock: Clock = clock or WallClock()
         if not self.clock.realtime and not isinstance(source, SimulatedSource):
             raise LoomingError("a flight in simulated time needs a simulated source (one with "
@@ -199,7 +214,7 @@ class FlightLoop:
         self._last_image: np.ndarray | None = None
         self._last_stamp: float | None = None
         self._arrivals: dict[int, float] = {}   # frame index -> clock time of arrival
-        self._sent_file: IO[str] | None = None
+        self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
         self.health_counts: Counter[str] = Counter()
         self.sent_times: list[float] = []
@@ -211,11 +226,17 @@ class FlightLoop:
         self.land_reason = ""
         self.land_error = ""
         self.landed_at_s: float | None = None
+        #: the stop signal that ended the flight (summary.json ``ended``), or ``""``
+        self.ended = ""
 
     # -- control from outside ----------------------------------------------------------------
     def stop(self, reason: str) -> None:
         """Land as soon as possible (thread- and signal-safe)."""
         self._stop_reason = self._stop_reason or reason
+
+    def _stop_by(self, signame: str, reason: str = "") -> None:
+        self.ended = self.ended or signame
+        self.stop(reason or signame)
 
     @property
     def t_s(self) -> float:
@@ -260,7 +281,7 @@ class FlightLoop:
             if self._sent_file is not None:
                 record = {"t_s": round(now - self._t0, 4), "frame": self._last_frame_index,
                           "dry_run": self.dry_run, **_sent_json(safe, velocity)}
-                self._sent_file.write(json.dumps(record) + "\n")
+                self._sent_file.write(record)
             if self.dry_run:
                 log.debug("dry run: would send %s %s", safe.control.command.value, velocity)
         return velocity
@@ -390,26 +411,22 @@ class FlightLoop:
     def run(self) -> dict[str, Any]:
         """Fly until landing; returns the summary (also written as ``summary.json``)."""
         if self.out is not None:
-            try:
-                self.out.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise LoomingError(f"cannot create output folder {self.out}: "
-                                   f"{exc.strerror}") from None
+            prepare_dir(self.out, FLY_OUTPUTS)
         stats = RunStats(source=self.source.name, mode=self.pipeline.mode.value)
         old_handler = None
         if (self.clock.realtime and self.handle_signals
                 and threading.current_thread() is threading.main_thread()):
-            old_handler = signal.signal(signal.SIGTERM, lambda *_: self.stop("SIGTERM"))
+            old_handler = signal.signal(signal.SIGTERM, lambda *_: self._stop_by("SIGTERM"))
         frames_thread = threading.Thread(target=self._read_frames, name="frames", daemon=True)
         cmd_thread = threading.Thread(target=self._command_loop, name="commands", daemon=True)
-        jsonl: IO[str] | None = None
+        jsonl: JsonlWriter | None = None
         jsonl_observer: JsonlObserver | None = None
         try:
             if self.out is not None:
-                jsonl = (self.out / "frames.jsonl").open("w", encoding="utf-8")
+                jsonl = JsonlWriter(self.out / "frames.jsonl")
                 jsonl_observer = JsonlObserver(jsonl)
                 self.observers.insert(0, jsonl_observer)
-                self._sent_file = (self.out / "sent.jsonl").open("w", encoding="utf-8")
+                self._sent_file = JsonlWriter(self.out / "sent.jsonl")
             self._take_off()
             self._t0 = self.clock.now()
             with self._lock:
@@ -425,8 +442,8 @@ class FlightLoop:
                 while cmd_thread.is_alive():  # landing; a second Ctrl-C does not abandon it
                     try:
                         cmd_thread.join(0.1)
-                    except KeyboardInterrupt:
-                        self.stop("Ctrl-C")
+                    except KeyboardInterrupt as exc:
+                        self._stop_by(getattr(exc, "signame", "SIGINT"), _signal_reason(exc))
         finally:
             self.stop("flight ended")
             if old_handler is not None:
@@ -445,9 +462,9 @@ class FlightLoop:
         stats.wall_s = self.clock.now() - self._t0
         summary = stats.to_json()
         summary["flight"] = self._flight_summary()
+        summary["ended"] = self.ended or "complete"
         if self.out is not None:
-            (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n",
-                                                   encoding="utf-8")
+            write_json(self.out / "summary.json", summary, indent=2)
         return summary
 
     def _take_off(self) -> None:
@@ -457,8 +474,9 @@ class FlightLoop:
         log.info("taking off")
         try:
             self.vehicle.takeoff()
-        except KeyboardInterrupt:
-            self.stop("Ctrl-C during take-off")
+        except KeyboardInterrupt as exc:
+            self._stop_by(getattr(exc, "signame", "SIGINT"),
+                          f"{_signal_reason(exc)} during take-off")
         except Exception:
             # it may be partly up (armed, climbing): bring it down, then report
             log.error("take-off failed: landing")
@@ -482,8 +500,8 @@ class FlightLoop:
                 # its age counts from when it arrived, not from when the pipeline got to it
                 arrived = self._arrivals.pop(frame.index, self.clock.now())
                 self.process(frame, arrived, stats)
-            except KeyboardInterrupt:
-                self.stop("Ctrl-C")
+            except KeyboardInterrupt as exc:
+                self._stop_by(getattr(exc, "signame", "SIGINT"), _signal_reason(exc))
 
     def _run_stepped(self, stats: RunStats) -> None:
         """The loop in simulated time: one pass per clock step, single-threaded."""

@@ -36,7 +36,7 @@ Script = Callable[[np.ndarray, float], Velocity]
 
 @dataclass
 class RunResult:
-    """One flight. ``path`` rows are ``[t_s, x_m, y_m]`` per camera frame; ``commands`` rows are
+    """One flight. ``path`` rows are ``[t_s, x_m, y_m, yaw_rad]`` per camera frame; ``commands`` rows are
     ``[t_s, command]`` per processed frame."""
 
     run: int
@@ -134,19 +134,19 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
 
     def physics(t: float) -> None:  # one step of the world, on the loop's clock
         st = vehicle.step(t)
-        hit = world.step(st.x, st.y, st.z)
+        hit = world.step(st.x, st.y, st.z, t)
         end = ("collision" if hit is not None else "goal" if st.x >= d.goal_x_m
                else "landed" if vehicle.landing and st.z <= 0.0
                else "timeout" if clock.steps > max_steps else None)
         if end is None and clock.steps % steps_per_frame == 0:
-            path.append([round(t, 4), round(st.x, 4), round(st.y, 4)])
+            path.append([round(t, 4), round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
         if end is not None:
             ending.update(end=end, hit=hit, done=True)
             if loop is not None:
                 loop.stop(end)
 
     clock = SimClock(1.0 / d.physics_hz, physics)
-    camera = SimCamera(CameraModel(cam, rng), renderer.render, vehicle.pose_at, steps_per_frame,
+    camera = SimCamera(CameraModel(cam, rng), renderer.render_pose, vehicle.pose_at, steps_per_frame,
                        clock.step_s, faults, scenario.name)
     pipeline: Any = (_Scripted(script) if script is not None else Pipeline(cfg, mode))
     if faults.has("pipeline"):
@@ -165,7 +165,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
     loop = FlightLoop(pipeline, camera, vehicle, cfg, None, clock=clock, takeoff=False,
                       handle_signals=False, observers=[log_frame])
     st = dyn.state
-    path.append([0.0, round(st.x, 4), round(st.y, 4)])
+    path.append([0.0, round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
     try:
         summary = loop.run()["flight"]
         while not ending.get("done"):  # a fail-safe landing: down to the ground
@@ -175,7 +175,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
     st = dyn.state
     t = clock.now()
     hit = ending["hit"]
-    path.append([round(t, 4), round(st.x, 4), round(st.y, 4)])
+    path.append([round(t, 4), round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
     passed = [p and (hit != b.name) for p, b in zip(world.passed, world.bodies, strict=True)]
     return RunResult(
         run=run_index, seed=list(setup.seed), success=ending["end"] == "goal", end=ending["end"],
