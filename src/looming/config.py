@@ -436,7 +436,8 @@ class MavlinkConfig:
 
 @dataclass
 class ArdroneConfig:
-    """Parrot AR.Drone 2.0 over AT commands, navdata and PaVE video (``--vehicle ardrone``)."""
+    """Parrot AR.Drone 2.0 over AT commands, navdata and PaVE video (``--vehicle ardrone``); its
+    m/s-to-tilt scale serves ardrone_autonomy (``ros1``) too."""
 
     at_port: int = param(5556, "the drone's UDP port for AT commands", lo=1, hi=65535)
     navdata_port: int = param(5554, "the drone's UDP navdata port", lo=1, hi=65535)
@@ -445,8 +446,8 @@ class ArdroneConfig:
     pcmd_rate_hz: float = param(30.0, "AT*PCMD re-sent at this rate (the SDK's 30 Hz)",
                                 unit="Hz", lo=5.0, hi=100.0)
     full_tilt_mps: float = param(
-        2.0, "speed that a full tilt (PCMD 1.0, euler_angle_max) stands for; above it is "
-        "clamped", unit="m/s", lo=0.1, hi=10.0,
+        2.0, "speed that a full tilt (PCMD or cmd_vel 1.0, euler_angle_max) stands for; chosen, "
+        "measure your drone", unit="m/s", lo=0.1, hi=10.0,
     )
     full_vz_mps: float = param(0.7, "climb rate of PCMD gaz 1.0 (control_vz_max 700 mm/s)",
                                unit="m/s", lo=0.1, hi=2.0)
@@ -481,7 +482,8 @@ class Ros2Config:
 
 @dataclass
 class Ros1Config:
-    """ROS 1 topics and the ardrone_autonomy cmd_vel scale (``looming ros1``, ``--vehicle ros1``)."""
+    """ROS 1 topics for ardrone_autonomy (``looming ros1``, ``--vehicle ros1``); the cmd_vel scale
+    is the AR.Drone's, ``[ardrone]``."""
 
     image_topic: str = param("/ardrone/front/image_raw", "camera topic (ardrone_autonomy's front)")
     compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
@@ -492,14 +494,6 @@ class Ros1Config:
     obstacles_topic: str = param("/looming/obstacles",
                                  "std_msgs/String JSON of each frame's result ('' = none)")
     node_name: str = param("looming", "ROS node name")
-    full_tilt_mps: float = param(
-        2.0, "speed that a full tilt (cmd_vel linear x/y = 1, euler_angle_max) stands for; "
-        "chosen, measure your drone", unit="m/s", lo=0.1, hi=10.0,
-    )
-    full_vz_mps: float = param(0.7, "climb rate of linear.z = 1 (control_vz_max 700 mm/s)",
-                               unit="m/s", lo=0.1, hi=2.0)
-    full_yaw_radps: float = param(1.75, "yaw rate of angular.z = 1 (control_yaw 100 deg/s)",
-                                  unit="rad/s", lo=0.1, hi=6.0)
 
 
 @dataclass

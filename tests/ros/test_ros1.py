@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from looming.config import Config, Ros1Config
-from looming.ros.ardrone import ArdroneScale
 from looming.types import Velocity
+from looming.vehicles.ardrone import tilt_fractions
 
 from .rosutil import MODE, ROS1_MASTER_PORT
 
@@ -183,10 +183,10 @@ def test_node_runs_the_pipeline_on_the_ardrone_camera(flight, bottle_decisions):
 
 
 def test_cmd_vel_is_fractions_mapped_from_the_decision(flight):
-    d, scale = Config().decision, ArdroneScale.from_config(Config().ros1)
+    d = Config().decision
     fractions = [(m.linear.x, m.linear.y, m.linear.z, m.angular.z) for _, m in flight["peer"].twists]
     assert all(-1.0 <= v <= 1.0 for f in fractions for v in f)
-    cruise = scale.fractions(Velocity(d.cruise_mps))
+    cruise = tilt_fractions(Velocity(d.cruise_mps), Config().ardrone)
     assert cruise == (0.5, 0.0, 0.0, 0.0)  # 1 m/s cruise at a 2 m/s full tilt: half tilt
     assert cruise in fractions
 

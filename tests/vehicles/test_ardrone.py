@@ -35,7 +35,8 @@ def test_pcmd_mapping_signs_and_clamp():
     assert flag == 1
     assert (roll, pitch, gaz, yaw) == pytest.approx((-0.25, -0.5, 0.5, -0.5))
     assert pcmd_args(Velocity(), cfg) == (0, 0.0, 0.0, 0.0, 0.0)          # hover flag
-    assert pcmd_args(Velocity(9.0, -9.0, 0, 0), cfg)[1:3] == (1.0, -1.0)   # clamped
+    # beyond a full tilt the direction is kept (one conversion with ardrone_autonomy's cmd_vel)
+    assert pcmd_args(Velocity(9.0, -9.0, 0, 0), cfg)[1:3] == pytest.approx((0.7071, -0.7071), abs=1e-4)
 
 
 def test_navdata_checksum_is_checked():

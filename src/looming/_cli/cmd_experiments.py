@@ -17,11 +17,13 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="output folder (default out/experiments)")
     p.add_argument("--seed", type=int, default=None, metavar="S",
                    help="randomisation seed (default: each scenario's own)")
-    p.add_argument("--suite", choices=("thesis", "worlds", "all"), default="thesis",
+    p.add_argument("--suite", choices=("thesis", "worlds", "all", "faults"), default="thesis",
                    help="thesis: the three experiments (default); worlds: the worlds real "
-                   "flights meet (docs/simulator.md); all: both")
+                   "flights meet (docs/simulator.md); all: both; faults: experiment 1 with "
+                   "each injected fault, through the fail-safe")
     p.add_argument("--modes", default=None, metavar="M,M",
-                   help="modes to fly, comma-separated (default: all four)")
+                   help="modes to fly, comma-separated (default: all four; proposed for "
+                   "--suite faults)")
     p.add_argument("--seeds", default=None, metavar="S,S",
                    help="fly --runs runs with each of these seeds ('d' = the scenario's own)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -40,8 +42,9 @@ def run(args: argparse.Namespace) -> int:
     if args.runs < 1:
         raise LoomingError("--runs must be at least 1")
     cfg, _ = config_from_args(args)
-    modes = MODES if not args.modes else tuple(Mode.parse(m.strip())
-                                                for m in args.modes.split(","))
+    default = (Mode.PROPOSED,) if args.suite == "faults" else MODES
+    modes = default if not args.modes else tuple(Mode.parse(m.strip())
+                                                  for m in args.modes.split(","))
     seeds = None
     if args.seeds:
         try:

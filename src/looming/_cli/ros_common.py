@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import signal
 import sys
-import threading
 from typing import Any
 
 from looming._cli.common import add_config_options, config_from_args
@@ -45,9 +44,9 @@ def config_with_options(args: argparse.Namespace, section: str) -> tuple[Config,
 
 
 def run_node(node: Any, name: str) -> int:
-    """Start ``node``, land on SIGINT / SIGTERM or on a fail-safe landing, and return the exit
-    code (0 after a requested landing, 1 after a fail-safe one)."""
-    stop = threading.Event()
+    """Run ``node`` (a :class:`looming.ros.node.RosNode`: the flight loop on a ROS vehicle),
+    land on SIGINT / SIGTERM or on a fail-safe landing, and return the exit code (0 after a
+    requested landing, 1 after a fail-safe one)."""
     requested: list[str] = []
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -57,16 +56,13 @@ def run_node(node: Any, name: str) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        node.start()
         print(f"looming {name}: running (Ctrl-C lands)", file=sys.stderr)
-        node.wait_landed(stop)
+        summary = node.run()
     finally:
-        node.close()
         for s, handler in old.items():
             signal.signal(s, handler)
-    core = node.core
-    last = node.loop.last
-    reason = last.reason if last is not None else ""
-    print(f"looming {name}: landed ({reason}); {core.processed} frames processed, "
-          f"{core.dropped} dropped, {core.errors} pipeline errors", file=sys.stderr)
+    f = summary["flight"]
+    print(f"looming {name}: landed ({f['land_reason']}); {f['processed']} frames processed, "
+          f"{f['dropped_frames']} dropped, {f['perception_errors']} pipeline errors",
+          file=sys.stderr)
     return 0 if requested else 1

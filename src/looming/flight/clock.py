@@ -25,24 +25,26 @@ class WallClock:
 
 
 class SimClock:
-    """Simulated time in whole steps of ``step_s`` seconds (``t = steps * step_s``, no drift).
+    """Simulated time in whole steps at ``rate_hz`` (``t = steps / rate_hz``: no drift, and the
+    same float for the same step every time).
 
     Args:
-        step_s: one step (the simulator's physics step), s.
+        rate_hz: steps per second (the simulator's physics rate).
         on_step: called after each step with the new time (the simulation advances there).
     """
 
     realtime = False
 
-    def __init__(self, step_s: float, on_step: Callable[[float], None] | None = None) -> None:
-        if not step_s > 0:
-            raise ValueError(f"SimClock.step_s must be > 0, got {step_s!r}")
-        self.step_s = step_s
+    def __init__(self, rate_hz: float, on_step: Callable[[float], None] | None = None) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"SimClock.rate_hz must be > 0, got {rate_hz!r}")
+        self.rate_hz = rate_hz
+        self.step_s = 1.0 / rate_hz
         self.on_step = on_step
         self.steps = 0
 
     def now(self) -> float:
-        return self.steps * self.step_s
+        return self.steps / self.rate_hz
 
     def step(self) -> float:
         """Advance one step; returns the new time."""

@@ -5,8 +5,8 @@ Every flight goes through :class:`FlightLoop`: ``looming fly`` (any vehicle), th
 camera is a source, its dynamics a vehicle). What happens to a frame is the same everywhere:
 
 1. the newest frame is taken (older ones were dropped, never queued); a frame that repeats the
-   previous one (same pixels or same stamp: a frozen camera or driver) is not fresh and is not
-   processed;
+   previous one (same pixels or same stamp: a frozen camera or driver) or holds no picture
+   (uniform: black or white, :func:`blank`) is not fresh and is not processed;
 2. the pipeline turns it into a decision; an exception is a perception fault;
 3. the fail-safe (:class:`~looming.control.failsafe.FailSafe`, docs/fly.md "Never fly blind")
    lets the decision through only with fresh, working perception and a live link; otherwise
@@ -67,6 +67,8 @@ log = logging.getLogger(__name__)
 
 #: what a flight writes; an earlier flight's files in the same folder are removed first.
 FLY_OUTPUTS = ("frames.jsonl", "sent.jsonl", "summary.json")
+#: health changes kept for ``summary.json`` (``health_changes``).
+MAX_HEALTH_CHANGES = 200
 #: the range of ``duration_s`` (``looming fly --duration``): a limit that is always on.
 MIN_DURATION_S, MAX_DURATION_S = 0.1, 86400.0
 
@@ -117,7 +119,8 @@ class FrameEvent:
         t_s: loop time since the start of the flight, s (wall or simulated).
         record: the ``frames.jsonl`` line for this frame.
         error: the pipeline's exception as text, ``""`` if none.
-        skipped: why the frame was not processed (``"repeated"``, ``"empty"``), ``""`` if it was.
+        skipped: why the frame was not processed (``"repeated"``, ``"blank"``, ``"empty"``),
+            ``""`` if it was.
     """
 
     frame: Frame
@@ -151,6 +154,18 @@ def _sent_json(safe: SafeOutput, velocity: Velocity) -> dict[str, Any]:
             "health": safe.health.value, "reason": safe.reason}
 
 
+#: a frame whose grey levels spread less than this (standard deviation on a 1/8 grid, per
+#: channel) holds no picture: all black or all white (a decoder or exposure failure). A live
+#: sensor's noise alone spreads more.
+BLANK_STD = 1.0
+
+
+def blank(image: np.ndarray) -> bool:
+    """``image`` holds no picture (uniform: black, white or one flat colour)."""
+    grid = image[::8, ::8].reshape(-1, image.shape[2] if image.ndim == 3 else 1)
+    return bool(grid.std(axis=0).max() < BLANK_STD)
+
+
 def repeats(image: np.ndarray, previous: np.ndarray | None) -> bool:
     """``image`` is the same picture as ``previous`` (a frozen camera resends its last buffer;
     a live sensor's noise never repeats a frame exactly)."""
@@ -172,6 +187,9 @@ class FlightLoop:
         clock: wall clock (default) or simulated time.
         dry_run: send nothing (not even take-off); log what would have been sent.
         takeoff: take off before the loop starts (ignored in a dry run).
+        wait_first_frame: the flight starts with the first frame, not before: until it comes
+            the loop sends hover and the fault clock does not run (a ROS node started before
+            its camera); the take-off, when asked for, is then made on that frame.
         duration_s: land after this long in the air, s (``None``: until the source ends).
         pace: play non-live sources at their frame rate (as a camera would deliver them).
         handle_signals: land on SIGTERM (only from the main thread).
@@ -183,7 +201,7 @@ class FlightLoop:
                  config: Config, out_dir: str | Path | None = None, *,
                  clock: Clock | None = None, dry_run: bool = False,
                  takeoff: bool = True, duration_s: float | None = None, pace: bool = True,
-                 handle_signals: bool = True,
+                 handle_signals: bool = True, wait_first_frame: bool = False,
                  on_frame: Callable[[FrameResult, SafeOutput], None] | None = None,
                  observers: list[Observer] | None = None) -> None:
         if vehicle is None and not dry_run:
@@ -199,6 +217,8 @@ class FlightLoop:
         self.out = Path(out_dir) if out_dir is not None else None
         self.dry_run, self.takeoff, self.duration_s = dry_run, takeoff, duration_s
         self.pace, self.handle_signals, self.on_frame = pace, handle_signals, on_frame
+        self.wait_first_frame = wait_first_frame
+        self._started = not wait_first_frame   # the flight (and the fault clock) has started
         self.observers: list[Observer] = list(observers or [])
         s = config.safety
         self.failsafe = FailSafe(s.stale_after_s, s.land_after_s, clock=self.clock.now)
@@ -217,11 +237,15 @@ class FlightLoop:
         self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
         self.health_counts: Counter[str] = Counter()
+        #: ``(t_s, health, reason)`` each time the health sent changed (the first
+        #: :data:`MAX_HEALTH_CHANGES`)
+        self.health_changes: list[tuple[float, str, str]] = []
         self.sent_times: list[float] = []
         self.tick_times: list[float] = []
         self.processed = 0
         self.perception_errors = 0
         self.repeated_frames = 0
+        self.blank_frames = 0
         self.first_hover: dict[str, Any] | None = None
         self.land_reason = ""
         self.land_error = ""
@@ -248,6 +272,9 @@ class FlightLoop:
         with self._lock:
             if self._stop_reason and not self.failsafe.landing:
                 self.failsafe.land(self._stop_reason)
+            if not self._started and not self.failsafe.landing:
+                return SafeOutput(ControlOutput.hover(), Health.STALE,
+                                  "waiting for the first frame")
             if self.vehicle is not None:
                 try:
                     link_ok = self.vehicle.state().link_ok
@@ -278,6 +305,10 @@ class FlightLoop:
                 self.first_hover = {"t_s": round(now - self._t0, 3), "health": safe.health.value,
                                     "reason": safe.reason, "after_frame": self._last_frame_index}
             self.health_counts[safe.health.value] += 1
+            if (not self.health_changes or self.health_changes[-1][1] != safe.health.value) \
+                    and len(self.health_changes) < MAX_HEALTH_CHANGES:
+                self.health_changes.append((round(now - self._t0, 4), safe.health.value,
+                                            safe.reason))
             if self._sent_file is not None:
                 record = {"t_s": round(now - self._t0, 4), "frame": self._last_frame_index,
                           "dry_run": self.dry_run, **_sent_json(safe, velocity)}
@@ -351,6 +382,13 @@ class FlightLoop:
 
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""
+        if not self._started:  # wait_first_frame: the flight starts now
+            if self.takeoff and not self.dry_run:
+                self._take_off()
+            with self._lock:
+                self._t0 = self.clock.now()
+                self.failsafe.started = self._t0
+                self._started = True
         if stats is not None:
             stats.frames += 1
         self._last_frame_index = frame.index
@@ -361,6 +399,9 @@ class FlightLoop:
         elif repeats(image, self._last_image) or frame.t_s == self._last_stamp:
             skipped = "repeated"   # a frozen camera: not fresh, and no decision from it
             self.repeated_frames += 1
+        elif blank(image):
+            skipped = "blank"      # black or white: nothing to see, so nothing seen is clear
+            self.blank_frames += 1
         if skipped:
             if stats is not None:
                 stats.skipped += 1
@@ -427,7 +468,8 @@ class FlightLoop:
                 jsonl_observer = JsonlObserver(jsonl)
                 self.observers.insert(0, jsonl_observer)
                 self._sent_file = JsonlWriter(self.out / "sent.jsonl")
-            self._take_off()
+            if not self.wait_first_frame:
+                self._take_off()
             self._t0 = self.clock.now()
             with self._lock:
                 self.failsafe.started = self._t0
@@ -535,11 +577,13 @@ class FlightLoop:
             "dry_run": self.dry_run,
             "sent": dict(self.sent_counts),
             "health": dict(self.health_counts),
+            "health_changes": [list(c) for c in self.health_changes],
             "sends": len(self.sent_times),
             "command_rate_hz": round(rate, 2) if rate else None,
             "processed": self.processed,
             "perception_errors": self.perception_errors,
             "repeated_frames": self.repeated_frames,
+            "blank_frames": self.blank_frames,
             "dropped_frames": self.mailbox.dropped,
             "first_fault": self.first_hover,
             "land_reason": self.land_reason,

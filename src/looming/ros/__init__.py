@@ -1,8 +1,9 @@
 """ROS 1 and ROS 2 nodes, and ROS image conversion.
 
-Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.image` and
-:mod:`looming.ros.core` are middleware-free (the bag source uses them too), and
-:mod:`looming.ros.ros2_node` / :mod:`looming.ros.ros1_node` import their middleware when a node is
-made. ROS 2 and ROS 1 cannot share one Python environment (their message packages have the same
+Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.image` (the bag
+source uses it too), :mod:`looming.ros.base` (the image source, link and vehicle that ROS 1 and
+ROS 2 share) and :mod:`looming.ros.node` (a node: that vehicle flown by the one flight loop) are
+middleware-free, and :mod:`looming.ros.ros2_node` / :mod:`looming.ros.ros1_node` import their
+middleware when a node is made. ROS 2 and ROS 1 cannot share one Python environment (their message packages have the same
 names): see ``docs/ros.md``.
 """

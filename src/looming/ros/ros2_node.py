@@ -1,7 +1,7 @@
-"""The ROS 2 node (rclpy): camera images in, ``geometry_msgs/Twist`` out.
+"""The ROS 2 middleware (rclpy): camera images in, ``geometry_msgs/Twist`` out.
 
     image topic (sensor_msgs/Image or CompressedImage, sensor-data QoS, depth 1)
-        -> AvoidanceCore (latest frame, pipeline in a worker thread, fail-safe)
+        -> the flight loop (latest frame, pipeline, fail-safe: looming.flight.loop)
         -> cmd topic (geometry_msgs/Twist: body FLU, m/s and rad/s, clamped), at
            safety.command_rate_hz
         -> obstacles topic (std_msgs/String: the FrameResult JSON of every processed frame,
@@ -15,10 +15,8 @@ Every node owns its own rclpy context and executor thread, so several can live i
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -26,9 +24,10 @@ import numpy as np
 
 from looming.config import Config, Mode, Ros2Config
 from looming.errors import LoomingError
-from looming.ros.core import AvoidanceCore, CommandLoop
+from looming.ros.base import RosLink
 from looming.ros.image import decode_compressed, decode_image, stamp_to_s
-from looming.types import FrameResult, Velocity
+from looming.ros.node import RosNode
+from looming.types import Velocity
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +67,7 @@ def image_from_msg(msg: Any, compressed: bool) -> np.ndarray:
                         bool(msg.is_bigendian))
 
 
-class Ros2Link:
+class Ros2Link(RosLink):
     """An rclpy node with looming's publishers, and optionally an image subscription.
 
     Args:
@@ -83,16 +82,12 @@ class Ros2Link:
                  on_image: Callable[[np.ndarray, float], None] | None = None,
                  namespace: str | None = None, domain_id: int | None = None) -> None:
         cfg = cfg or Ros2Config()
+        super().__init__({"cmd": cfg.cmd_topic, "takeoff": cfg.takeoff_topic,
+                          "land": cfg.land_topic, "emergency": cfg.emergency_topic,
+                          "obstacles": cfg.obstacles_topic},
+                         cfg.image_topic, cfg.compressed, on_image)
         self.cfg = cfg
         self.node_name = cfg.node_name
-        self.cmd_topic = cfg.cmd_topic
-        self.takeoff_topic = cfg.takeoff_topic
-        self.land_topic = cfg.land_topic
-        self.emergency_topic = cfg.emergency_topic
-        self.obstacles_topic = cfg.obstacles_topic
-        self.image_topic = cfg.image_topic
-        self.on_image = on_image
-        self.compressed = cfg.compressed
         self.namespace = namespace
         self.domain_id = domain_id
         self.node: Any = None
@@ -101,9 +96,6 @@ class Ros2Link:
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
         self._pubs: dict[str, Any] = {}
-        self.images = 0
-        self.bad_images = 0
-        self.last_image_s: float | None = None
 
     def open(self) -> None:
         rclpy = _rclpy()
@@ -122,14 +114,11 @@ class Ros2Link:
                                           namespace=self.namespace or None)
         except Exception as exc:
             raise LoomingError(f"cannot start the ROS 2 node '{self.node_name}': {exc}") from None
+        types = {"cmd": Twist, "obstacles": String}
         try:
-            self._pubs["cmd"] = self.node.create_publisher(Twist, self.cmd_topic, 10)
-            for key, topic in (("takeoff", self.takeoff_topic), ("land", self.land_topic),
-                               ("emergency", self.emergency_topic)):
+            for key, topic in self.topics.items():
                 if topic:
-                    self._pubs[key] = self.node.create_publisher(Empty, topic, 10)
-            if self.obstacles_topic:
-                self._pubs["obstacles"] = self.node.create_publisher(String, self.obstacles_topic, 10)
+                    self._pubs[key] = self.node.create_publisher(types.get(key, Empty), topic, 10)
             if self.image_topic and self.on_image is not None:
                 msg_type = CompressedImage if self.compressed else Image
                 self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
@@ -143,7 +132,7 @@ class Ros2Link:
         self._thread = threading.Thread(target=self._spin, name=f"rclpy-{self.node_name}",
                                         daemon=True)
         self._thread.start()
-        log.info("ROS 2 node %s: %s -> %s", self.node_name, self.image_topic, self.cmd_topic)
+        log.info("ROS 2 node %s: %s -> %s", self.node_name, self.image_topic, self.topics["cmd"])
 
     def _spin(self) -> None:
         try:
@@ -154,54 +143,37 @@ class Ros2Link:
                 log.exception("the ROS 2 executor stopped: %s", exc)
 
     def _image_cb(self, msg: Any) -> None:
-        try:
-            image = image_from_msg(msg, self.compressed)
-        except LoomingError as exc:
-            self.bad_images += 1
-            log.warning("dropping an image from %s: %s", self.image_topic, exc)
-            return
-        stamp = stamp_to_s(msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if stamp == 0.0:  # an unstamped driver: use the node's clock
-            stamp = self.node.get_clock().now().nanoseconds / 1e9
-        self.images += 1
-        self.last_image_s = time.monotonic()
-        if self.on_image is not None:
-            self.on_image(image, stamp)
-
-    def add_timer(self, period_s: float, callback: Callable[[], object]) -> None:
-        """Call ``callback`` every ``period_s`` seconds from the executor thread."""
-        self.node.create_timer(period_s, callback)
+        self._image(lambda: image_from_msg(msg, self.compressed),
+                    stamp_to_s(msg.header.stamp.sec, msg.header.stamp.nanosec),
+                    lambda: self.node.get_clock().now().nanoseconds / 1e9)
 
     # -- publishing ------------------------------------------------------------------------------
-    def velocity(self, velocity: Velocity) -> None:
-        """Send a body velocity (m/s, rad/s), clamped to the ``ros2`` limits."""
+    def twist_of(self, velocity: Velocity) -> tuple[float, float, float, float]:
+        """Body FLU m/s and rad/s, clamped to the ``ros2`` limits."""
         c = self.cfg
-        velocity = velocity.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
+        v = velocity.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
+        return (v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps)
+
+    def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None:
         msg = self._Twist()
-        msg.linear.x, msg.linear.y, msg.linear.z = (velocity.vx_mps, velocity.vy_mps,
-                                                    velocity.vz_mps)
-        msg.angular.z = velocity.yaw_rate_radps
+        msg.linear.x, msg.linear.y, msg.linear.z = linear
+        msg.angular.z = angular_z
         self._pubs["cmd"].publish(msg)
 
-    def takeoff(self) -> None:
-        if "takeoff" in self._pubs:
-            self._pubs["takeoff"].publish(self._Empty())
+    def _publish_empty(self, key: str) -> None:
+        if key in self._pubs:
+            self._pubs[key].publish(self._Empty())
 
-    def land(self) -> None:
-        if "land" in self._pubs:
-            self._pubs["land"].publish(self._Empty())
-
-    def emergency(self) -> None:
-        if "emergency" in self._pubs:
-            self._pubs["emergency"].publish(self._Empty())
-
-    def obstacles(self, result: FrameResult) -> None:
-        if "obstacles" in self._pubs:
-            self._pubs["obstacles"].publish(self._String(data=json.dumps(result.to_json())))
+    def _publish_string(self, key: str, data: str) -> None:
+        if key in self._pubs:
+            self._pubs[key].publish(self._String(data=data))
 
     def cmd_subscribers(self) -> int:
-        """Subscribers on the cmd topic (the vehicle's driver, when it runs)."""
         return int(self._pubs["cmd"].get_subscription_count()) if "cmd" in self._pubs else 0
+
+    def cmd_topic_name(self) -> str:
+        return str(self.node.resolve_topic_name(self.cfg.cmd_topic)) if self.node else \
+            self.cfg.cmd_topic
 
     def close(self) -> None:
         context = self._context
@@ -220,8 +192,9 @@ class Ros2Link:
                 context.try_shutdown()
 
 
-class Ros2Node:
-    """The looming avoidance node for ROS 2.
+class Ros2Node(RosNode):
+    """The looming avoidance node for ROS 2: the flight loop flying a
+    :class:`~looming.vehicles.ros2.Ros2Vehicle` (its topics as configured, no namespace).
 
     Args:
         config: looming configuration (``ros2`` topics; ``safety`` and ``decision`` limits).
@@ -232,27 +205,9 @@ class Ros2Node:
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
                  takeoff: bool = False, domain_id: int | None = None) -> None:
+        from looming.vehicles.ros2 import Ros2Vehicle
+
         config = (config or Config()).validate()
-        self.core = AvoidanceCore(config, mode)
-        self.link = Ros2Link(config.ros2, on_image=self.core.put, domain_id=domain_id)
-        self.core.on_result = self.link.obstacles
-        self.loop = CommandLoop(self.core, self.link, takeoff=takeoff)
-
-    def start(self) -> None:
-        self.core.start()
-        self.link.open()
-        self.link.add_timer(1.0 / self.core.config.safety.command_rate_hz, self.loop.tick)
-
-    def land(self, reason: str) -> None:
-        self.core.land(reason)
-
-    def wait_landed(self, stop: threading.Event | None = None, linger_s: float = 1.0) -> None:
-        """Block until a land command went out (then ``linger_s`` more, so it is repeated and the
-        zero velocity keeps flowing), or until ``stop`` is set."""
-        while not self.loop.landed and not (stop is not None and stop.is_set()):
-            time.sleep(0.05)
-        time.sleep(linger_s)
-
-    def close(self) -> None:
-        self.core.stop()
-        self.link.close()
+        vehicle = Ros2Vehicle("", config.ros2, domain_id=domain_id, connect_timeout_s=0.0,
+                              wait_first=True)
+        super().__init__(vehicle, config, mode, takeoff=takeoff, name="ros2")

@@ -157,6 +157,8 @@ class SimVehicle(Vehicle):
         self.landing = False
         self._land_pending = False
         self._last_command_s = 0.0
+        #: ``(t_s, velocity)`` each time the set-point the vehicle received changed
+        self.received: list[tuple[float, Velocity]] = []
         st = dynamics.state
         self.history: deque[tuple[float, ...]] = deque(
             [(0.0, st.x, st.y, st.z, st.yaw, st.pitch, st.roll)], maxlen=max(2, history))
@@ -185,6 +187,8 @@ class SimVehicle(Vehicle):
             return
         self.dyn.set_command(velocity)
         self._last_command_s = self.t_s
+        if not self.received or self.received[-1][1] != velocity:
+            self.received.append((round(self.t_s, 4), velocity))
 
     def state(self) -> VehicleState:
         return VehicleState(link_ok=self.link_ok, flying=self.dyn.state.z > 0.0, mode="sim")

@@ -34,8 +34,12 @@ EXPERIMENTS = (
 #: The worlds beyond the thesis's park (docs/simulator.md): what real flights meet.
 WORLDS = ("street", "crossing", "pulling-out", "wall-gap", "hedge", "pole", "white-wall",
           "clutter", "gusty-trees")
+#: Experiment 1 with each fault of docs/simulator.md "Faults", through the real fail-safe; the
+#: fault-free single-tree first, as the reference.
+FAULTS = ("single-tree", "faults-drop", "faults-stall", "faults-latency", "faults-frozen",
+          "faults-black", "faults-white", "faults-exposure", "faults-pipeline", "faults-link")
 SUITES = {"thesis": tuple(e[0] for e in EXPERIMENTS), "worlds": WORLDS,
-          "all": tuple(e[0] for e in EXPERIMENTS) + WORLDS}
+          "all": tuple(e[0] for e in EXPERIMENTS) + WORLDS, "faults": FAULTS}
 MODES = (Mode.PROPOSED, Mode.NO_FOREGROUND, Mode.FLOW_ONLY, Mode.TEMPLATE_ONLY)
 
 #: The thesis's obstacles avoided in 5 runs (Tables 5.5, 5.7, 5.9).
@@ -113,13 +117,58 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
                 "timeouts": sum(r["end"] == "timeout" for r in rs),
                 "thesis_runs": THESIS_RUNS, "thesis_obstacles_avoided": THESIS[s][m.value]
                 if s in THESIS else None,
-                **_costs(rs),
+                **_costs(rs), **_failsafe(rs, s),
             })
     report = {"runs_per_cell": runs, "seed": seed, "wall_time_s": round(wall, 1),
               "workers": workers, "table": table, "results": results}
     if out is not None:
         write(report, Path(out))
     return report
+
+
+def _median(xs: list[float]) -> float | None:
+    xs = sorted(xs)
+    n = len(xs)
+    return round((xs[(n - 1) // 2] + xs[n // 2]) / 2, 3) if n else None
+
+
+def _failsafe(rs: list[dict[str, Any]], scenario: str) -> dict[str, Any]:
+    """The fail-safe's part: landings, and how long after the scenario's first fault it first
+    hovered and landed (medians over the runs where it did), s."""
+    start = load(scenario).faults
+    t0 = min((f.start_s for f in start), default=None)
+    fs = [r.get("failsafe", {}) for r in rs]
+    hover = [f["first_fault"]["t_s"] - t0 for f in fs
+             if t0 is not None and f.get("first_fault") and f["first_fault"]["t_s"] >= t0 - 1e-6]
+    landed = [r["failsafe"]["landed_at_s"] - t0 for r in rs
+              if t0 is not None and r["end"] == "landed" and r["failsafe"].get("landed_at_s")]
+    return {"fault_start_s": t0, "landings": sum(r["end"] == "landed" for r in rs),
+            "hover_after_fault_s": _median(hover), "land_after_fault_s": _median(landed),
+            "perception_errors": sum(f.get("perception_errors", 0) for f in fs),
+            "repeated_frames": sum(f.get("repeated_frames", 0) for f in fs),
+            "blank_frames": sum(f.get("blank_frames", 0) for f in fs)}
+
+
+def faults_markdown(report: dict[str, Any]) -> str:
+    """The fault suite's table: outcome per scenario, and when the fail-safe acted."""
+    lines = ["| Scenario | Mode | Flights | Reached goal | Landed (fail-safe) | Collisions | "
+             "Obstacles avoided | Hover after the fault (median s) | Landed after the fault "
+             "(median s) | Pipeline errors | Repeated frames | Blank frames |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def s(x: float | None) -> str:
+        return "" if x is None else f"{x:.2f}"
+
+    for row in report["table"]:
+        if row["experiment"] not in FAULTS:
+            continue
+        lines.append(
+            f"| {row['experiment']} | {row['mode']} | {row['runs']} | {row['successes']} | "
+            f"{row['landings']} | {row['collisions']} | {row['obstacles_avoided']}/"
+            f"{row['obstacles_total']} | {s(row['hover_after_fault_s'])} | "
+            f"{s(row['land_after_fault_s'])} | {row['perception_errors']} | "
+            f"{row['repeated_frames']} | {row['blank_frames']} |")
+    return "\n".join(lines) + "\n"
 
 
 def _costs(rs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -182,6 +231,8 @@ def markdown(report: dict[str, Any]) -> str:
                          f"{row['obstacles_total']} | {row['successes']} | {row['thesis_runs']} | "
                          f"{'' if th is None else th} |")
         lines += ["", f"![paths](paths_{s}.png)", ""]
+    if any(row["experiment"] in FAULTS[1:] for row in report["table"]):
+        lines += ["# Faults (through the fail-safe)", "", faults_markdown(report)]
     lines += ["# Every scenario", "", table_markdown(report)]
     lines.append(f"Wall time: {report['wall_time_s']} s with {report['workers']} worker(s).")
     return "\n".join(lines) + "\n"

@@ -92,7 +92,8 @@ class _FaultyPipeline:
 def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         mode: Mode | str = Mode.PROPOSED, config: Config | None = None,
         script: Script | None = None,
-        on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None) -> RunResult:
+        on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None,
+        duration_s: float | None = None) -> RunResult:
     """Fly run ``run_index`` of ``scenario`` (randomised by ``seed``) through the flight loop
     (:class:`~looming.flight.loop.FlightLoop`, its fail-safe included) in simulated time.
 
@@ -110,6 +111,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         script: fly this policy instead of the pipeline (tests, baselines).
         on_frame: called with every delivered frame (BGR) and its result (video writers;
             ``None`` when the frame was not processed).
+        duration_s: the loop lands after this long, like ``looming fly --duration``.
     """
     from looming.flight.loop import FlightLoop, FrameEvent
     from looming.perception.pipeline import Pipeline
@@ -145,7 +147,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             if loop is not None:
                 loop.stop(end)
 
-    clock = SimClock(1.0 / d.physics_hz, physics)
+    clock = SimClock(d.physics_hz, physics)
     camera = SimCamera(CameraModel(cam, rng), renderer.render_pose, vehicle.pose_at, steps_per_frame,
                        clock.step_s, faults, scenario.name)
     pipeline: Any = (_Scripted(script) if script is not None else Pipeline(cfg, mode))
@@ -163,7 +165,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             on_frame(event.frame.image, event.result)
 
     loop = FlightLoop(pipeline, camera, vehicle, cfg, None, clock=clock, takeoff=False,
-                      handle_signals=False, observers=[log_frame])
+                      handle_signals=False, observers=[log_frame], duration_s=duration_s)
     st = dyn.state
     path.append([0.0, round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
     try:
@@ -190,9 +192,12 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
                     "height_m": o.height_m} for o in setup.obstacles],
         frames=camera.delivered,
         failsafe={"health": summary["health"], "first_fault": summary["first_fault"],
+                  "health_changes": summary["health_changes"],
+                  "received": [[t, v.as_list()] for t, v in vehicle.received],
                   "land_reason": summary["land_reason"], "landed_at_s": summary["landed_at_s"],
                   "perception_errors": summary["perception_errors"],
-                  "repeated_frames": summary["repeated_frames"], "camera_dropped": camera.dropped,
+                  "repeated_frames": summary["repeated_frames"],
+                  "blank_frames": summary["blank_frames"], "camera_dropped": camera.dropped,
                   "fault_hits": dict(faults.hits)},
     )
 

@@ -460,7 +460,7 @@ def _fault(src: str, lines: _Lines, i: int, data: Any) -> FaultSpec:
         if key == "kind":
             continue
         if key not in allowed:
-            close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.5)
+            close = difflib.get_close_matches(key, allowed[1:], n=1, cutoff=0.7)
             hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(allowed)}"
             raise _fail(src, lines, table, key, f"is not a key of a {kind} fault{hint}")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

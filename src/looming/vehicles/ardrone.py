@@ -18,12 +18,14 @@
 
 PCMD from FLU m/s: ``roll = -vy / full_tilt`` (negative roll flies left), ``pitch = -vx /
 full_tilt`` (negative pitch, nose down, flies forward), ``gaz = vz / full_vz``, ``yaw =
--yaw_rate / full_yaw`` (positive yaw turns right), each clamped to [-1, 1].
+-yaw_rate / full_yaw`` (positive yaw turns right), each in [-1, 1]; beyond a full tilt the
+horizontal pair is scaled together, keeping the direction (:func:`tilt_fractions`).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import select
 import socket
 import struct
@@ -62,16 +64,32 @@ def float_bits(x: float) -> int:
     return int(struct.unpack("<i", struct.pack("<f", x))[0])
 
 
+def tilt_fractions(v: Velocity, cfg: ArdroneConfig) -> tuple[float, float, float, float]:
+    """A FLU body velocity as AR.Drone command fractions in [-1, 1]: ``(forward, left, up,
+    yaw left)``, each a share of the drone's limit (``cfg.full_tilt_mps``, ``full_vz_mps``,
+    ``full_yaw_radps``). The one m/s-to-tilt conversion of the AR.Drone (AT*PCMD here, and
+    ardrone_autonomy's ``cmd_vel`` in :mod:`looming.vehicles.ros1`).
+
+    Beyond a full tilt the horizontal pair is scaled down together, so the drone still flies in
+    the commanded direction (clamping each axis would turn a sidestep of an obstacle toward it).
+    """
+    fx = v.vx_mps / cfg.full_tilt_mps
+    fy = v.vy_mps / cfg.full_tilt_mps
+    norm = math.hypot(fx, fy)
+    if norm > 1.0:
+        fx, fy = fx / norm, fy / norm
+    return (_unit(fx), _unit(fy), _unit(v.vz_mps / cfg.full_vz_mps),
+            _unit(v.yaw_rate_radps / cfg.full_yaw_radps))
+
+
+def _unit(x: float) -> float:
+    return max(-1.0, min(1.0, x))
+
+
 def pcmd_args(v: Velocity, cfg: ArdroneConfig) -> tuple[int, float, float, float, float]:
     """``(flag, roll, pitch, gaz, yaw)`` of AT*PCMD for a FLU velocity (flag 0 = hover)."""
-
-    def unit(x: float) -> float:
-        return max(-1.0, min(1.0, x))
-
-    roll = unit(-v.vy_mps / cfg.full_tilt_mps)
-    pitch = unit(-v.vx_mps / cfg.full_tilt_mps)
-    gaz = unit(v.vz_mps / cfg.full_vz_mps)
-    yaw = unit(-v.yaw_rate_radps / cfg.full_yaw_radps)
+    fx, fy, fz, fyaw = tilt_fractions(v, cfg)
+    roll, pitch, gaz, yaw = -fy, -fx, fz, -fyaw
     flag = 1 if any((roll, pitch, gaz, yaw)) else 0
     return flag, roll, pitch, gaz, yaw
 

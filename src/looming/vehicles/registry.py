@@ -53,4 +53,5 @@ def make_vehicle(name: str, address: str, config: Config | None = None) -> Vehic
     module_name, class_name, section, _ = VEHICLES[name]
     cls = getattr(importlib.import_module(module_name), class_name)
     cfg = config or Config()
-    return cls(address, getattr(cfg, section))  # type: ignore[no-any-return]
+    extra = {name: getattr(cfg, name) for name in getattr(cls, "EXTRA_SECTIONS", ())}
+    return cls(address, getattr(cfg, section), **extra)  # type: ignore[no-any-return]

@@ -1,11 +1,11 @@
-"""An AR.Drone 2.0 behind ardrone_autonomy (ROS 1): ``/cmd_vel`` as tilt fractions (mapped from
-m/s by ``Config().ros1``), ``/ardrone/takeoff``, ``/ardrone/land``, ``/ardrone/reset`` and the
-front camera as the video source.
+"""An AR.Drone 2.0 behind ardrone_autonomy (ROS 1): ``/cmd_vel`` as tilt fractions (the AR.Drone's
+one m/s-to-tilt conversion, :func:`looming.vehicles.ardrone.tilt_fractions`, with the
+``[ardrone]`` scale), ``/ardrone/takeoff``, ``/ardrone/land``, ``/ardrone/reset`` and the front
+camera as the video source.
 
 ``looming fly --vehicle ros1 --connect http://127.0.0.1:11311`` (the ROS master URI; empty: the
-environment's ``ROS_MASTER_URI``). ``state().link_ok`` means "ardrone_autonomy subscribes to
-/cmd_vel"; ``flying`` is what was last commanded. ``emergency_stop`` sends ardrone_autonomy's
-reset, which cuts the motors in flight.
+environment's ``ROS_MASTER_URI``). ``emergency_stop`` sends ardrone_autonomy's reset, which cuts
+the motors in flight. What ROS 1 and ROS 2 share is :class:`looming.ros.base.RosVehicle`.
 """
 
 from __future__ import annotations
@@ -13,87 +13,51 @@ from __future__ import annotations
 import os
 import time
 
-from looming.config import Ros1Config
-from looming.errors import LoomingError
-from looming.ros.core import RosImageSource
-from looming.sources.base import Source
-from looming.types import Velocity
-from looming.vehicles.base import Vehicle, VehicleState
+from looming.config import ArdroneConfig, Ros1Config
+from looming.ros.base import RosVehicle
 
 
-class Ros1Vehicle(Vehicle):
+class Ros1Vehicle(RosVehicle):
     """Args:
         address: the ROS master URI (``""``: ``ROS_MASTER_URI``).
-        config: topics and the cmd_vel scale (``Config().ros1``).
+        config: topics (``Config().ros1``).
+        ardrone: the cmd_vel scale (``Config().ardrone``).
         connect_timeout_s: :meth:`connect` waits this long for ardrone_autonomy on /cmd_vel.
+        wait_first: the video source waits for its first frame without a time-out.
+        reset_first: publish a reset (clears an emergency state) right before the take-off.
     """
 
     name = "ros1"
-    has_camera = True
+    MODE = "ardrone_autonomy"
+    DRIVER_HINT = "is ardrone_autonomy running on this master?"
+    #: config sections the registry passes besides ``ros1`` (``looming fly --vehicle ros1``).
+    EXTRA_SECTIONS = ("ardrone",)
+    #: pause between the reset and the takeoff, s (the drone needs a moment to clear it).
+    RESET_PAUSE_S = 0.5
 
     def __init__(self, address: str = "", config: Ros1Config | None = None,
-                 connect_timeout_s: float = 5.0) -> None:
+                 ardrone: ArdroneConfig | None = None, connect_timeout_s: float = 5.0,
+                 wait_first: bool = False, reset_first: bool = False) -> None:
         from looming.ros.ros1_node import Ros1Link
 
         self.config = config or Ros1Config()
+        super().__init__(f"ros1:{self.config.image_topic}", connect_timeout_s, wait_first)
         self.master_uri = address
-        self.connect_timeout_s = connect_timeout_s
-        self.source = RosImageSource(f"ros1:{self.config.image_topic}")
-        self.link = Ros1Link(self.config, on_image=self.source.put)
-        self._open = False
-        self._flying = False
+        self.reset_first = reset_first
+        self.link = Ros1Link(self.config, ardrone or ArdroneConfig(), on_image=self.source.put)
 
-    def connect(self) -> None:
-        if self._open:
-            return
+    def _before_open(self) -> None:
         if self.master_uri:
             os.environ["ROS_MASTER_URI"] = self.master_uri  # rospy reads it at init_node
-        self.link.open()
-        self._open = True
-        deadline = time.monotonic() + self.connect_timeout_s
-        while self.link.cmd_subscribers() == 0:
-            if time.monotonic() > deadline:
-                self.close()
-                raise LoomingError(
-                    f"nothing subscribes to {self.config.cmd_topic} within "
-                    f"{self.connect_timeout_s:g} s: is ardrone_autonomy running on this master?"
-                )
-            time.sleep(0.05)
-
-    def _require(self) -> None:
-        if not self._open:
-            raise LoomingError("the ROS 1 vehicle is not connected: call connect() first")
 
     def takeoff(self) -> None:
         self._require()
-        self.link.takeoff()
-        self._flying = True
-
-    def land(self) -> None:
-        self._require()
-        self.link.velocity(Velocity())
-        self.link.land()
-        self._flying = False
+        if self.reset_first:
+            self.link.emergency()  # ardrone_autonomy's reset clears an emergency on the ground
+            time.sleep(self.RESET_PAUSE_S)
+        super().takeoff()
 
     def emergency_stop(self) -> None:
         self._require()
-        self.link.reset()
+        self.link.emergency()  # the reset toggle: cuts the motors in flight
         self._flying = False
-
-    def send_velocity(self, velocity: Velocity) -> None:
-        self._require()
-        self.link.velocity(velocity)  # mapped to fractions and clamped to [-1, 1] there
-
-    def state(self) -> VehicleState:
-        link_ok = self._open and self.link.cmd_subscribers() > 0
-        return VehicleState(link_ok=link_ok, flying=self._flying,
-                            last_heard_s=self.link.last_image_s, mode="ardrone_autonomy")
-
-    def video_source(self) -> Source | None:
-        return self.source
-
-    def close(self) -> None:
-        self.source.close()
-        if self._open:
-            self._open = False
-            self.link.close()
