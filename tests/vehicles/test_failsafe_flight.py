@@ -79,7 +79,9 @@ def test_stale_frames_hover_at_once_then_land(tello_peer, tello_config, tmp_path
 def test_pipeline_exception_hovers_and_never_sends_forward(tello_peer, tello_config, tmp_path):
     cfg = tello_config(stale_after_s=0.5, land_after_s=3.0)
     peer = tello_peer()
-    bad = np.zeros((240, 320, 2), np.uint8)  # a shape the pipeline refuses: it raises
+    # a shape the pipeline refuses: it raises (with content: an all-zero frame is blank, which
+    # the loop does not even hand to the pipeline)
+    bad = np.random.default_rng(1).integers(0, 255, (240, 320, 2), dtype=np.uint8)
     good = texture_frames(40)
     source = ScriptedSource([*good[:20], bad, bad, bad, bad, bad, *good[20:]])
     summary, frames, sent = fly(source, cfg, peer, tmp_path)

@@ -181,8 +181,8 @@ class RosVehicle(Vehicle):
     """
 
     has_camera = True
-    #: what to check when no driver subscribes (the end of the connect error).
-    DRIVER_HINT = "is the drone's driver running?"
+    #: the connect error when no driver subscribes (``{topic}``, ``{timeout_s}``).
+    NO_DRIVER = "nothing subscribes to {topic} within {timeout_s:g} s: is the drone's driver running?"
     #: ``state().mode``
     MODE = "ros"
 
@@ -209,9 +209,8 @@ class RosVehicle(Vehicle):
             if time.monotonic() > deadline:
                 topic = self.link.cmd_topic_name()
                 self.close()
-                raise LoomingError(
-                    f"nothing subscribes to {topic} within {self.connect_timeout_s:g} s: "
-                    f"{self.DRIVER_HINT}")
+                raise LoomingError(self.NO_DRIVER.format(topic=topic,
+                                                         timeout_s=self.connect_timeout_s))
             time.sleep(0.05)
 
     def _require(self) -> None:

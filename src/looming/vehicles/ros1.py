@@ -29,7 +29,8 @@ class Ros1Vehicle(RosVehicle):
 
     name = "ros1"
     MODE = "ardrone_autonomy"
-    DRIVER_HINT = "is ardrone_autonomy running on this master?"
+    NO_DRIVER = ("nothing subscribes to {topic} within {timeout_s:g} s: is ardrone_autonomy "
+                 "running on this master?")
     #: config sections the registry passes besides ``ros1`` (``looming fly --vehicle ros1``).
     EXTRA_SECTIONS = ("ardrone",)
     #: pause between the reset and the takeoff, s (the drone needs a moment to clear it).

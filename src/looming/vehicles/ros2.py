@@ -23,7 +23,8 @@ class Ros2Vehicle(RosVehicle):
 
     name = "ros2"
     MODE = "ros2"
-    DRIVER_HINT = "is the drone's driver running, in the same ROS_DOMAIN_ID?"
+    NO_DRIVER = ("no ROS 2 driver subscribes to {topic} within {timeout_s:g} s: is the drone's "
+                 "driver running, in the same ROS_DOMAIN_ID?")
 
     def __init__(self, address: str = "", config: Ros2Config | None = None,
                  domain_id: int | None = None, connect_timeout_s: float = 5.0,
