@@ -154,8 +154,13 @@ RUN_OUTPUTS = ("frames.jsonl", "summary.json", "annotated.mp4")
 
 def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = True,
         max_frames: int | None = None,
-        on_frame: Callable[[Frame, FrameResult], None] | None = None) -> dict[str, Any]:
+        on_frame: Callable[[Frame, FrameResult], None] | None = None,
+        observer: Callable[[Frame, FrameResult, dict[str, Any]], None] | None = None,
+        ) -> dict[str, Any]:
     """Run ``pipeline`` on ``source`` and write the outputs into ``out_dir``.
+
+    ``on_frame`` is called with each frame and its result (progress bars); ``observer`` also gets
+    the frame's ``frames.jsonl`` record (``risk`` included), once it is written (recorders).
 
     Durable on every way out: ``frames.jsonl`` holds whole lines at every moment, and on the
     end of the source, ``max_frames``, a stop signal (:class:`~looming.errors.Stopped`), a full
@@ -203,6 +208,8 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
                                           pipeline.config.decision.centre_width))
                     if on_frame is not None:
                         on_frame(frame, result)
+                    if observer is not None:
+                        observer(frame, result, record)
         if stats.processed == 0:
             raise LoomingError(f"{source.name}: no frame could be read"
                                + (f" ({source.why_unreadable})" if source.why_unreadable else ""))
