@@ -74,8 +74,8 @@ class FailSafe:
 
     def land(self, reason: str) -> None:
         """Land now and stay landing (end of the source, Ctrl-C, SIGTERM, ...)."""
-        if not self._landing:
-            log.warning("landing: %s", reason)
+        if not self._landing:  # asked for (end of the source, a signal): not a fault
+            log.info("landing: %s", reason)
         self._landing = True
         self._land_reason = self._land_reason or reason
 
@@ -113,8 +113,10 @@ class FailSafe:
             health, reason = Health.STALE, "no decision yet"
         if self._fault_since is None:
             self._fault_since = now
-            log.warning("hovering: %s", reason)
+            # before the first frame a hover is the normal start, not a fault to warn about
+            (log.info if self._last_frame is None else log.warning)("hovering: %s", reason)
         if now - self._fault_since >= self.land_after_s:
+            log.warning("landing: %s for %.1f s", reason, now - self._fault_since)
             self.land(f"{reason} for {now - self._fault_since:.1f} s")
             return SafeOutput(ControlOutput(Command.LAND, Velocity()), Health.LANDING,
                               self._land_reason)

@@ -233,6 +233,7 @@ class FlightLoop:
         self._last_frame_index = -1
         self._last_image: np.ndarray | None = None
         self._last_stamp: float | None = None
+        self._failing = False                   # the last processed frame raised
         self._arrivals: dict[int, float] = {}   # frame index -> clock time of arrival
         self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
@@ -415,7 +416,11 @@ class FlightLoop:
         try:
             result = self.pipeline.process(image, frame.t_s, frame.index)
         except Exception as exc:
-            log.exception("the pipeline failed on frame %d: hovering", frame.index)
+            if self._failing:  # the traceback once per run of failures, then one line each
+                log.error("the pipeline failed again on frame %d: %s", frame.index, exc)
+            else:
+                log.exception("the pipeline failed on frame %d: hovering", frame.index)
+            self._failing = True
             self.perception_errors += 1
             with self._lock:
                 self.failsafe.perception(False)
@@ -426,6 +431,7 @@ class FlightLoop:
                                                  "error": error, "sent": _sent_json(safe, sent)},
                        error=error)
             return
+        self._failing = False
         self._last_image, self._last_stamp = image.copy(), frame.t_s  # a source may reuse it
         with self._lock:  # one update: a fresh frame never pairs with an old decision
             self.failsafe.frame_arrived(arrived)
