@@ -21,7 +21,7 @@ import numpy as np
 from looming.config import Config, Mode
 from looming.flight.clock import SimClock
 from looming.sim.camera import CameraModel, SimCamera
-from looming.sim.dynamics import Dynamics, SimVehicle, check_rates
+from looming.sim.dynamics import DroneState, Dynamics, SimVehicle, check_rates
 from looming.sim.faults import Faults, InjectedFault
 from looming.sim.render import Renderer
 from looming.sim.scenario import Scenario, load, randomize
@@ -93,7 +93,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         mode: Mode | str = Mode.PROPOSED, config: Config | None = None,
         script: Script | None = None,
         on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None,
-        duration_s: float | None = None) -> RunResult:
+        duration_s: float | None = None,
+        on_pose: Callable[[DroneState], None] | None = None) -> RunResult:
     """Fly run ``run_index`` of ``scenario`` (randomised by ``seed``) through the flight loop
     (:class:`~looming.flight.loop.FlightLoop`, its fail-safe included) in simulated time.
 
@@ -112,6 +113,7 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         on_frame: called with every delivered frame (BGR) and its result (video writers;
             ``None`` when the frame was not processed).
         duration_s: the loop lands after this long, like ``looming fly --duration``.
+        on_pose: called with the drone's true state just before each ``on_frame`` (recorders).
     """
     from looming.flight.loop import FlightLoop, FrameEvent
     from looming.perception.pipeline import Pipeline
@@ -160,6 +162,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             commands.append([t, event.safe.control.command.value])
         else:
             commands.append([t, "script" if script is not None else event.result.command.value])
+        if on_pose is not None:
+            on_pose(dyn.state)
         if on_frame is not None:
             assert event.frame.image is not None
             on_frame(event.frame.image, event.result)
