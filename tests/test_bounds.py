@@ -79,7 +79,7 @@ def test_fly_duration_nan_is_refused(capsys):
 
 
 def test_flight_loop_refuses_a_nan_duration(tmp_path):
-    from looming.control.loop import FlightLoop
+    from looming.flight.loop import FlightLoop
     from looming.perception.pipeline import Pipeline
     from looming.sources.files import open_source
 
