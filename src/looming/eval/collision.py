@@ -368,7 +368,7 @@ def _report(roots: list[Path], runs: list[SequenceRun], mode: Mode, fps: float,
             lead_s: Any = d["lead_s_median"]
             if lead_s is None and d["events"]:
                 lead_s = "missed"
-            lead_f: Any = None if lead_s is None or isinstance(lead_s, str) else round(lead_s * fps, 1)
+            lead_f: Any = None if lead_s is None or isinstance(lead_s, str) else f"{lead_s * fps:.1f}"
         else:
             warned = ("yes" if d["warned"] else "late" if d["late"] else "missed") \
                 if d["events"] else None
