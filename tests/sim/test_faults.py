@@ -186,3 +186,23 @@ def test_bad_faults_fail_with_one_sentence_naming_key_and_line(bad: str, message
     with pytest.raises(ScenarioError) as err:
         parse(text, "open.toml")
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_faults_suite_table_counts_landings_and_when_the_fail_safe_acted() -> None:
+    from looming.sim.experiments import FAULTS, SUITES, _failsafe, faults_markdown
+
+    assert SUITES["faults"] == FAULTS and FAULTS[0] == "single-tree"
+    runs = [{"end": "landed", "failsafe": {"health_changes": [[0.0, "ok", ""], [3.2, "stale", ""],
+                                                              [6.2, "landing", ""]],
+                                           "landed_at_s": 6.2, "repeated_frames": 45}},
+            {"end": "goal", "failsafe": {"health_changes": [[0.0, "ok", ""], [3.4, "stale", ""],
+                                                            [3.9, "ok", ""], [19.0, "landing", ""]],
+                                         "landed_at_s": 19.0, "repeated_frames": 7}}]
+    row = _failsafe(runs, "faults-frozen")  # its fault starts at 3.0 s
+    assert row["landings"] == 1 and row["land_after_fault_s"] == pytest.approx(3.2)
+    assert row["hover_after_fault_s"] == pytest.approx(0.3)   # median of 0.2 and 0.4
+    assert row["repeated_frames"] == 52
+    table = faults_markdown({"table": [{"experiment": "faults-frozen", "mode": "proposed",
+                                        "runs": 2, "successes": 1, "collisions": 0,
+                                        "obstacles_avoided": 1, "obstacles_total": 2, **row}]})
+    assert "| faults-frozen | proposed | 2 | 1 | 1 | 0 | 1/2 | 0.30 | 3.20 | 0 | 52 | 0 |" in table

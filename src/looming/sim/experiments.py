@@ -138,8 +138,13 @@ def _failsafe(rs: list[dict[str, Any]], scenario: str) -> dict[str, Any]:
     start = load(scenario).faults
     t0 = min((f.start_s for f in start), default=None)
     fs = [r.get("failsafe", {}) for r in rs]
-    hover = [f["first_fault"]["t_s"] - t0 for f in fs
-             if t0 is not None and f.get("first_fault") and f["first_fault"]["t_s"] >= t0 - 1e-6]
+    hover = []  # the first hover at or after the fault's start (a landing at the goal is none)
+    for f in fs:
+        t = next((c[0] for c in f.get("health_changes", []) if t0 is not None
+                  and c[0] >= t0 - 1e-6 and c[1] in ("stale", "perception-error", "link-lost")),
+                 None)
+        if t is not None:
+            hover.append(t - t0)
     landed = [r["failsafe"]["landed_at_s"] - t0 for r in rs
               if t0 is not None and r["end"] == "landed" and r["failsafe"].get("landed_at_s")]
     return {"fault_start_s": t0, "landings": sum(r["end"] == "landed" for r in rs),
