@@ -206,20 +206,28 @@ def test_no_onsets_writes_no_pictures(tmp_path, write_sequence):
     assert all(o["cause"] != "none" for o in rep.data["onsets"]["s"])
 
 
-def test_real_data_pooled_pilot_metrics(shared_data):
+def test_real_data_pooled_layout_and_clear_frames(shared_data):
+    """The pooled sets' approaches, gaps and clear frames (labels only: the pipeline's run on real
+    data is test_real_pulp_himax's, and scripts/issue11_check.py's)."""
+    from looming.eval.collision import open_collisions
+    from looming.eval.pilot import pool, sequence_metrics
+
     roots = [shared_data("dronet-zurich-bicycle"), shared_data("pulp-himax-collision")]
-    rep = evaluate_collision(roots, fps=10.0, onsets=False)
-    o = rep.overall
-    assert o["frames"] == 849 + 116
+    seqs = {s.name: s for s in open_collisions(roots)}
+    assert sum(len(s.paths) for s in seqs.values()) == 849 + 116
+    metrics = {name: sequence_metrics(np.zeros(len(s.labels), bool), s.labels, s.numbers, 10.0, 3.0)
+               for name, s in seqs.items()}
     # three bicycle approaches, two PULP ones; GOPR0200 is a ride without a collision
-    assert o["events"] == 5
-    assert rep.data["sequences"]["dronet-zurich-bicycle/GOPR0200"]["events"] == 0
-    assert rep.data["sequences"]["dronet-zurich-bicycle/GOPR0200"]["clear_frames"] == 110
+    assert pool(list(metrics.values()), 10.0)["events"] == 5
+    assert metrics["dronet-zurich-bicycle/GOPR0200"]["events"] == 0
+    assert metrics["dronet-zurich-bicycle/GOPR0200"]["clear_frames"] == 110
     # each approach sequence of the bicycle set has one gap, right after its first label 1
-    for name in ("DSCN2571", "GOPR0255", "GOPR0366"):
-        d = rep.data["sequences"][f"dronet-zurich-bicycle/{name}"]
-        assert d["gaps"] == 1
-    assert 0 <= o["warned"] <= 5 and 0.0 <= o["false_alarm_rate"] <= 1.0
+    for name, contact in (("DSCN2571", 181), ("GOPR0255", 265), ("GOPR0366", 175)):
+        s = seqs[f"dronet-zurich-bicycle/{name}"]
+        gaps = np.flatnonzero(np.diff(s.numbers) != 1)
+        assert s.numbers[gaps].tolist() == [contact]
+        assert metrics[s.name]["contact_frame"] == contact
+    assert pool(list(metrics.values()), 10.0)["clear_frames"] == 645
 
 
 def test_the_cli_pools_several_folders_with_its_options(tmp_path, write_sequence, capsys):
