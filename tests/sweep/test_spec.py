@@ -178,3 +178,36 @@ def test_the_example_of_the_docs_is_a_valid_sweep_file(tmp_path: Path) -> None:
     assert len(s.settings) == 3 * 2 * 2 * 16 and len(s.modes) == 2
     assert s.base.proximity.crop_at_edges is True and s.probe_tasks == 200
     assert s.evals[0].options == {"fps": 10.0} and len(s.scenarios) == 4
+
+
+def test_collision_options_and_pooled_datasets(tmp_path: Path) -> None:
+    from looming.sweep.tasks import plan
+
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "labels.txt").write_text(name)  # two datasets, two contents
+    s = spec("""
+        [[eval]]
+        kind = "collision"
+        datasets = ["a", "b"]
+        fps = 10
+        clear_s = 0
+        gap = "reset"
+        [[eval]]
+        kind = "collision"
+        datasets = ["a", "b"]
+        pooled = true
+        """, tmp_path)
+    assert s.evals[0].options == {"fps": 10.0, "clear_s": 0.0, "gap": "reset"}
+    targets = [t["target"] for t in plan(s)]
+    assert targets[:2] == [str(tmp_path / "a"), str(tmp_path / "b")]
+    assert targets[2] == [str(tmp_path / "a"), str(tmp_path / "b")] and len(targets) == 3
+    (tmp_path / "bad.toml").write_text("[[eval]]\nkind = 'collision'\ndatasets = ['a']\n"
+                                       "gap = 'keep'\n")
+    with pytest.raises(SpecError, match=r"eval\[0\].gap \(line 4\): must be one of carry, reset"):
+        load(tmp_path / "bad.toml")
+    (tmp_path / "bad.toml").write_text("[[eval]]\nkind = 'tracking'\ndatasets = ['a']\n"
+                                       "pooled = true\n")
+    with pytest.raises(SpecError, match=r"eval\[0\].pooled \(line 4\): must be true or false "
+                       r"\(collision only"):
+        load(tmp_path / "bad.toml")

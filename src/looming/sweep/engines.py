@@ -117,6 +117,9 @@ class RayEngine:
                 ray.init(address=self.address, logging_level=logging.WARNING,
                          log_to_driver=False)
             else:
+                # Ray lowers its workers' priority by 15 (nice) by default: on a shared machine
+                # the sweep's tasks would then yield to everything else, the driver included
+                os.environ.setdefault("RAY_worker_niceness", "0")
                 ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
                          logging_level=logging.WARNING, log_to_driver=False)
         except (ConnectionError, RuntimeError, ValueError, OSError) as exc:

@@ -12,7 +12,7 @@ A sweep file is TOML with these tables (every one optional except that something
 * ``[flights]``: ``scenarios`` (built-in names or files), ``seeds`` (integers, ``"scenario"`` for a
   scenario's own seed), ``runs`` per scenario and seed;
 * ``[[eval]]``: ``kind`` (collision, foreground, tracking), ``datasets`` and the evaluation's
-  options (``fps = 10``);
+  options (``fps = 10``); ``pooled = true`` scores the collision datasets as one;
 * ``[probe]``: ``tasks`` that only sleep ``sleep_s``: an engine's per-task overhead.
 
 Every error is one sentence naming the file, the key and its line.
@@ -44,9 +44,10 @@ class SpecError(LoomingError, ValueError):
     """The sweep file is invalid; the message names the key and its line."""
 
 
-#: The evaluations a sweep can run, and the options each takes (name -> type).
-EVALUATIONS: dict[str, dict[str, type]] = {
-    "collision": {"fps": float},
+#: The evaluations a sweep can run and the options each takes: name -> a type (positive
+#: numbers), ``(float, 0)`` (numbers >= 0) or a tuple of the allowed words.
+EVALUATIONS: dict[str, dict[str, Any]] = {
+    "collision": {"fps": float, "clear_s": (float, 0), "gap": ("carry", "reset")},
     "foreground": {"limit": int},
     "tracking": {"tolerance_px": float},
 }
@@ -78,6 +79,7 @@ class EvalSpec:
     kind: str
     datasets: tuple[Path, ...]
     options: dict[str, Any] = field(default_factory=dict)
+    pooled: bool = False
 
 
 @dataclass(frozen=True)
@@ -404,7 +406,11 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
             raise ctx.error(table, "kind", f"must be one of {', '.join(EVALUATIONS)}, "
                             f"got {kind!r}")
         opts = EVALUATIONS[kind]
-        _known(ctx, table, ev, ("kind", "datasets", *opts))
+        _known(ctx, table, ev, ("kind", "datasets", "pooled", *opts))
+        pooled = ev.get("pooled", False)
+        if not isinstance(pooled, bool) or (pooled and kind != "collision"):
+            raise ctx.error(table, "pooled", "must be true or false (collision only: one task "
+                            f"scores every dataset pooled), got {pooled!r}")
         if "datasets" not in ev:
             raise ctx.error(table, "", "needs datasets = [\"DIR\", ...]")
         dsets = []
@@ -415,16 +421,26 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
             if not dp.is_dir():
                 raise ctx.error(table, "datasets", f"the dataset folder {dp} does not exist")
             dsets.append(dp)
-        options = {}
-        for k, typ in opts.items():
-            if k in ev:
-                v = ev[k]
-                good = (not isinstance(v, bool) and isinstance(v, (int, float)) and v > 0
-                        if typ is float else isinstance(v, int) and not isinstance(v, bool) and v > 0)
+        options: dict[str, Any] = {}
+        for k, rule in opts.items():
+            if k not in ev:
+                continue
+            v = ev[k]
+            number = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if isinstance(rule, tuple) and isinstance(rule[0], str):
+                if v not in rule:
+                    raise ctx.error(table, k, f"must be one of {', '.join(rule)}, got {v!r}")
+                options[k] = v
+            elif isinstance(rule, tuple):
+                if not number or v < rule[1]:
+                    raise ctx.error(table, k, f"must be a number >= {rule[1]}, got {v!r}")
+                options[k] = rule[0](v)
+            else:
+                good = number and v > 0 and (rule is float or isinstance(v, int))
                 if not good:
-                    raise ctx.error(table, k, f"must be a positive {typ.__name__}, got {v!r}")
-                options[k] = typ(v)
-        evals.append(EvalSpec(kind, tuple(dsets), options))
+                    raise ctx.error(table, k, f"must be a positive {rule.__name__}, got {v!r}")
+                options[k] = rule(v)
+        evals.append(EvalSpec(kind, tuple(dsets), options, pooled))
 
     probe_tasks, probe_sleep = 0, 0.0
     if "probe" in data:

@@ -42,6 +42,13 @@ def wilson(successes: int, trials: int, confidence: float = CONFIDENCE) -> tuple
     return float(ci.low), float(ci.high)
 
 
+def target_name(target: str | list[str] | None) -> str | None:
+    """A scenario's or dataset's short name (a file's or folder's name; pooled: joined by +)."""
+    if isinstance(target, list):
+        return "+".join(Path(t).name for t in target)
+    return Path(target).name if target and "/" in target else target
+
+
 def task_frame(tasks: list[dict[str, Any]], records: dict[str, dict[str, Any]],
                axes: tuple[str, ...]) -> Any:
     """One row per task of the sweep: its identity, status, error and figures (``status``
@@ -55,8 +62,7 @@ def task_frame(tasks: list[dict[str, Any]], records: dict[str, dict[str, Any]],
             "setting": Setting(tuple((k, t["setting"][k]) for k in axes
                                      if k in t["setting"])).label,
             **{k: t["setting"].get(k) for k in axes},
-            "target": Path(t["target"]).name if t.get("target") and "/" in t["target"]
-            else t.get("target"),
+            "target": target_name(t.get("target")),
             "seed": "scenario" if t["kind"] == "flight" and t.get("seed") is None else t.get("seed"),
             "run": t.get("run"), "status": rec.get("status", "pending"),
             "error": rec.get("error"), "wall_s": rec.get("wall_s"), "cpu_s": rec.get("cpu_s"),

@@ -104,9 +104,13 @@ def plan(spec: Spec) -> list[dict[str, Any]]:
                         add({"kind": "flight", "mode": mode.value, "config": cfg, "target": sc,
                              "seed": seed, "run": run}, dig, setting)
             for ev in spec.evals:
-                for ds in ev.datasets:
-                    add({"kind": ev.kind, "mode": mode.value, "config": cfg, "target": str(ds),
-                         "options": dict(ev.options)}, dataset_digest(str(ds)), setting)
+                groups = [ev.datasets] if ev.pooled else [(ds,) for ds in ev.datasets]
+                for group in groups:
+                    target = [str(d) for d in group]
+                    add({"kind": ev.kind, "mode": mode.value, "config": cfg,
+                         "target": target[0] if len(target) == 1 else target,
+                         "options": dict(ev.options)},
+                        "+".join(dataset_digest(d) for d in target), setting)
     for i in range(spec.probe_tasks):
         add({"kind": "probe", "index": i, "sleep_s": spec.probe_sleep_s}, "probe", None)
     return tasks
@@ -159,25 +163,34 @@ def flight_metrics(r: dict[str, Any]) -> dict[str, Any]:
 def _evaluation(task: dict[str, Any]) -> dict[str, Any]:
     rep = evaluate(task["kind"], task["target"], from_dict(task["config"]), task["mode"],
                    **task.get("options", {}))
+    if rep.plots:  # the sweep keeps the figures, not the pictures: free them in a long worker
+        import matplotlib.pyplot as plt
+
+        for _, fig in rep.plots:
+            plt.close(fig)
     return {k: v for k, v in rep.overall.items()
             if isinstance(v, (int, float, str, bool)) or v is None}
 
 
-def evaluate(kind: str, path: str, config: Any, mode: str, **options: Any) -> Any:
-    """Run the evaluation ``kind`` on ``path``; returns its :class:`~looming.eval.common.Report`."""
+def evaluate(kind: str, path: str | list[str], config: Any, mode: str, **options: Any) -> Any:
+    """Run the evaluation ``kind`` on ``path`` (a list: collision datasets pooled); returns its
+    :class:`~looming.eval.common.Report`."""
     m = Mode.parse(mode)
+    roots: list[str | Path] = [path] if isinstance(path, str) else list(path)
     if kind == "collision":
         from looming.eval.collision import evaluate_collision
 
-        return evaluate_collision(path, config, m, **options)
+        return evaluate_collision(roots, config, m, onsets=False, **options)
+    if len(roots) != 1:
+        raise LoomingError(f"eval {kind} takes one dataset at a time, got {len(roots)}")
     if kind == "foreground":
         from looming.eval.bgs import evaluate_foreground
 
-        return evaluate_foreground(path, m.apply(config), **options)
+        return evaluate_foreground(roots[0], m.apply(config), **options)
     if kind == "tracking":
         from looming.eval.tracking import evaluate_tracking
 
-        return evaluate_tracking(path, m.apply(config), **options)
+        return evaluate_tracking(roots[0], m.apply(config), **options)
     raise LoomingError(f"unknown evaluation '{kind}'")
 
 
