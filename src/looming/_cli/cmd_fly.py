@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from looming._cli.common import add_config_options, config_from_args, number
-from looming.control.loop import MAX_DURATION_S, MIN_DURATION_S
+from looming.flight.loop import MAX_DURATION_S, MIN_DURATION_S
 from looming.vehicles.registry import VEHICLES
 
 ORDER = 20
