@@ -178,9 +178,18 @@ def evaluate(kind: str, path: str | list[str], config: Any, mode: str, **options
     m = Mode.parse(mode)
     roots: list[str | Path] = [path] if isinstance(path, str) else list(path)
     if kind == "collision":
+        options = {"onsets": False, **options}  # a sweep keeps figures, not onset pictures
+    try:  # the evaluation registry (looming.eval.registry), where it exists
+        from looming.eval.registry import evaluate as registered
+    except ImportError:
+        registered = None
+    if registered is not None:
+        return registered(kind, roots if kind == "collision" else roots[0], config, m,
+                          **options)
+    if kind == "collision":
         from looming.eval.collision import evaluate_collision
 
-        return evaluate_collision(roots, config, m, onsets=False, **options)
+        return evaluate_collision(roots, config, m, **options)
     if len(roots) != 1:
         raise LoomingError(f"eval {kind} takes one dataset at a time, got {len(roots)}")
     if kind == "foreground":
