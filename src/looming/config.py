@@ -320,6 +320,14 @@ class DecisionConfig:
         "just passed is beside the drone, out of the camera's view (0 = off)",
         unit="s", lo=0.0, hi=60.0,
     )
+    trigger: str = param(
+        "clock", "what the controller compares with its thresholds in the centre: frame = this "
+        "frame's sector threat (thesis); clock = the risk of the predicted contact of the "
+        "obstacles on the course (course stage), remembered over clock_window_s",
+        choices=("frame", "clock"),
+    )
+    clock_window_s: float = param(0.5, "clock: the predicted contact is the median of the "
+                                  "predictions of this long", unit="s", lo=0.0, hi=10.0)
     ground_row: float = param(
         0.6, "obstacles whose top edge lies below this fraction of the frame height are no "
         "threat: with a level forward camera the flight altitude projects onto the middle row, "
@@ -342,6 +350,24 @@ class DecisionConfig:
     max_vz_mps: float = param(1.0, "limit on the vertical speed sent", unit="m/s", lo=0.0, hi=10.0)
     max_yaw_rate_radps: float = param(1.0, "limit on the yaw rate sent", unit="rad/s",
                                       lo=0.0, hi=10.0)
+
+
+@dataclass
+class CourseConfig:
+    """The collision course: the FOE, on-course obstacles and the window ahead (perception/course.py)."""
+
+    enabled: bool = param(True, "keep only obstacles whose box contains the FOE, and measure the "
+                          "window ahead (off = every obstacle counts, as in the thesis)")
+    window_fraction: float = param(0.25, "side of the window ahead, as a fraction of the frame's",
+                                   unit="fraction", lo=0.05, hi=1.0)
+    baseline_s: float = param(0.5, "the window ahead is matched against the frame this long ago",
+                              unit="s", lo=0.05, hi=5.0)
+    min_score: float = param(0.5, "the window ahead's match must score at least this "
+                             "(TM_CCOEFF_NORMED)", lo=-1.0, hi=1.0)
+    margin_deg: float = param(0.0, "an obstacle is on the course when its box grown by this "
+                              "angle contains the FOE", unit="deg", lo=0.0, hi=45.0)
+    hfov_deg: float = param(90.0, "the camera's horizontal field of view (turns margin_deg into "
+                            "pixels)", unit="deg", lo=10.0, hi=170.0)
 
 
 @dataclass
@@ -513,6 +539,7 @@ class Config:
     depth: DepthConfig = field(default_factory=DepthConfig)
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
+    course: CourseConfig = field(default_factory=CourseConfig)
     risk: RiskConfig = field(default_factory=RiskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     tello: TelloConfig = field(default_factory=TelloConfig)

@@ -149,6 +149,10 @@ class Obstacle:
         approaching: proximity says it is approaching (scale >= s_theta with a good score).
         ttc_s: time to contact from the expansion, ``dt / (scale - 1)``, s; ``inf`` if none.
         threat: this obstacle's threat in [0, 1].
+        on_course: its box contains the focus of expansion (the course stage; ``True`` when
+            that stage is off): the vehicle is heading at it rather than passing it.
+        kind: ``points`` (a group of tracked points) or ``ahead`` (the window the vehicle is
+            heading at, measured as a whole by the course stage).
     """
 
     bbox_px: tuple[int, int, int, int]
@@ -162,6 +166,8 @@ class Obstacle:
     approaching: bool = False
     ttc_s: float = math.inf
     threat: float = 0.0
+    on_course: bool = True
+    kind: str = "points"
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -175,6 +181,8 @@ class Obstacle:
             "near_fraction": round(self.near_fraction, 3),
             "n_points": self.n_points,
             "threat": round(self.threat, 4),
+            "on_course": self.on_course,
+            "kind": self.kind,
         }
 
 

@@ -103,7 +103,8 @@ def _obstacles_by(method):
     cfg = Config()
     cfg.proximity.method = method
     pipe = Pipeline(cfg)
-    return [o for img, t in ApproachScene(z0_m=5.0).frames() for o in pipe.process(img, t).obstacles]
+    return [o for img, t in ApproachScene(z0_m=5.0).frames() for o in pipe.process(img, t).obstacles
+            if o.kind == "points"]  # not the course stage's window ahead
 
 
 def test_the_strategy_named_in_the_config_is_the_one_that_measures():

@@ -28,6 +28,8 @@ import numpy as np
 
 from looming.config import DecisionConfig
 from looming.perception.base import FrameState, Stage
+from looming.perception.contact import ContactWatch
+from looming.perception.course import CourseResult
 from looming.perception.proximity import ProximityResult
 from looming.perception.tracking import TrackingResult
 from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
@@ -191,8 +193,15 @@ class DecisionResult:
 
 class Decision(Stage[DecisionResult]):
     """Threat of each obstacle (the flow cue when the depth stage is on, the expansion cue when
-    the proximity stage is on; 0 below ``ground_row``), the lost-track cue from the tracking
-    stage, the sector threats, and the command of the :class:`Controller`."""
+    the proximity stage is on; 0 below ``ground_row``, and 0 off the collision course when the
+    course stage ran), the lost-track cue from the tracking stage, the sector threats, and the
+    command of the :class:`Controller`.
+
+    With ``trigger = "clock"`` the centre threat the controller compares with its thresholds is
+    the risk of the predicted contact of the obstacles on the course
+    (:class:`~looming.perception.contact.ContactWatch`), or the lost-track cue's when larger;
+    the left and right threats still come from this frame's obstacles (they choose the side).
+    """
 
     name = "decision"
     section = "decision"
@@ -203,6 +212,7 @@ class Decision(Stage[DecisionResult]):
         self.use_flow = use_flow
         self.use_expansion = use_expansion
         self.controller = Controller(cfg)
+        self.watch = ContactWatch(cfg.clock_window_s)
 
     @classmethod
     def from_config(cls, config: Config) -> Decision:
@@ -211,21 +221,29 @@ class Decision(Stage[DecisionResult]):
 
     def reset(self) -> None:
         self.controller.reset()
+        self.watch.reset()
+
+    def _threat(self, ob: Obstacle, height: int) -> float:
+        cfg = self.cfg
+        if not ob.on_course or (ob.kind == "points" and ob.bbox_px[1] > cfg.ground_row * height):
+            return 0.0
+        return obstacle_threat(ob.n_near, ob.near_fraction, ob.near, ob.approaching, ob.ttc_s,
+                               cfg, use_flow=self.use_flow, use_expansion=self.use_expansion)
 
     def process(self, frame: FrameState) -> DecisionResult:
         cfg = self.cfg
         width, height = frame.width_px, frame.grey.shape[0]
-        obstacles = tuple(
-            dataclasses.replace(ob, threat=0.0 if ob.bbox_px[1] > cfg.ground_row * height else
-                                obstacle_threat(ob.n_near, ob.near_fraction, ob.near,
-                                                ob.approaching, ob.ttc_s, cfg,
-                                                use_flow=self.use_flow,
-                                                use_expansion=self.use_expansion))
-            for ob in frame.get("proximity", ProximityResult).obstacles
-        )
+        course = frame.results.get("course")
+        found = (course.obstacles if isinstance(course, CourseResult)
+                 else frame.get("proximity", ProximityResult).obstacles)
+        obstacles = tuple(dataclasses.replace(ob, threat=self._threat(ob, height)) for ob in found)
         tracks = frame.get("tracking", TrackingResult)
         lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg)
         threat = sector_threat(obstacles, width, cfg) if obstacles else Threat()
+        if cfg.trigger == "clock":
+            self.watch.update(frame.t_s, [ob for ob in obstacles if ob.threat > 0 or ob.kind == "ahead"])
+            risk = self.watch.risk(frame.t_s, cfg.ttc_threat_s)
+            threat = Threat(threat.left, risk, threat.right)
         threat = combine(threat, lost)
         control = self.controller.decide(threat, obstacles, width, frame.t_s)
         return DecisionResult(obstacles, threat, control)

@@ -6,7 +6,8 @@ table's ``enabled``):
 
     foreground (4.1) -> tracking of the previous frame's points (4.2) -> depth (4.4)
     -> features (4.2) inside the mask -> clustering (4.3), handed on to the next frame
-    -> proximity: tracked points grouped as in Fig. 4.9, their expansion (4.5) -> decision
+    -> proximity: tracked points grouped as in Fig. 4.9, their expansion (4.5)
+    -> course: which obstacles lie on the collision course, and the window ahead -> decision
 
 Timing, ``reset`` and the list of stages come from that list. The thesis's ablations are
 :class:`~looming.config.Mode` values that set the switches (``foreground.enabled``,
@@ -26,6 +27,7 @@ import numpy as np
 from looming.config import Config, Mode
 from looming.perception.base import FrameState, Stage
 from looming.perception.clustering import Clustering, ClusteringResult
+from looming.perception.course import Course
 from looming.perception.decision import Decision, DecisionResult
 from looming.perception.depth import Depth, DepthResult
 from looming.perception.features import Features, FeaturesResult
@@ -38,7 +40,7 @@ log = logging.getLogger(__name__)
 
 #: the stages, in the order they run on each frame.
 STAGE_TYPES: tuple[type[Stage], ...] = (
-    Foreground, Tracking, Depth, Features, Clustering, Proximity, Decision,
+    Foreground, Tracking, Depth, Features, Clustering, Proximity, Course, Decision,
 )
 #: their names: the keys of ``FrameResult.timings_ms`` (with ``total``).
 STAGES = tuple(t.name for t in STAGE_TYPES)
@@ -79,8 +81,15 @@ class Pipeline:
         mode: ``proposed``, ``no-foreground``, ``flow-only`` or ``template-only``.
 
     Call :meth:`process` once per frame in time order. A change of frame size, or time going
-    backwards, resets every stage (logged, and ``FrameResult.reset`` is set).
+    backwards, resets every stage (logged, and ``FrameResult.reset`` is set). A step forward in
+    time of more than :attr:`MAX_STEP_S` (frames dropped, or left out of a dataset) restarts
+    perception and keeps the decision: nothing tracks or matches across it, while the obstacle
+    the decision was avoiding is still there (``FrameResult.reset`` is not set).
     """
+
+    #: a longer step between two frames restarts every stage but the decision, s: the tracks
+    #: and the expansion baselines (0.3-0.5 s) cannot span it.
+    MAX_STEP_S = 1.0
 
     def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED) -> None:
         self.mode = Mode.parse(mode)
@@ -115,6 +124,12 @@ class Pipeline:
         elif self._last is not None and t_s <= self._last.t_s:
             reason = f"time went from {self._last.t_s:.3f} s to {t_s:.3f} s"
         if reason is None:
+            if self._last is not None and t_s - self._last.t_s > self.MAX_STEP_S:
+                log.info("restarting perception: %.3f s without frames", t_s - self._last.t_s)
+                for slot in self.stages:
+                    if slot.name != "decision":
+                        slot.stage.reset()
+                self._last = None
             return False
         log.info("resetting the pipeline: %s", reason)
         self.reset()
