@@ -321,7 +321,7 @@ class DecisionConfig:
         unit="s", lo=0.0, hi=60.0,
     )
     trigger: str = param(
-        "clock", "what the controller compares with its thresholds in the centre: frame = this "
+        "frame", "what the controller compares with its thresholds in the centre: frame = this "
         "frame's sector threat (thesis); clock = the risk of the predicted contact of the "
         "obstacles on the course (course stage), remembered over clock_window_s",
         choices=("frame", "clock"),
@@ -356,8 +356,8 @@ class DecisionConfig:
 class CourseConfig:
     """The collision course: the FOE, on-course obstacles and the window ahead (perception/course.py)."""
 
-    enabled: bool = param(True, "keep only obstacles whose box contains the FOE, and measure the "
-                          "window ahead (off = every obstacle counts, as in the thesis)")
+    enabled: bool = param(False, "keep only obstacles on the collision course and measure the "
+                          "window ahead (on in --config course; off = every obstacle counts)")
     window_fraction: float = param(0.25, "side of the window ahead, as a fraction of the frame's",
                                    unit="fraction", lo=0.05, hi=1.0)
     baseline_s: float = param(0.5, "the window ahead is matched against the frame this long ago",

@@ -5,10 +5,16 @@ import numpy as np
 import pytest
 
 from looming import Command, Config, Pipeline
+from looming.config import load_toml
 from looming.perception.course import contains
 from looming.synthetic import ApproachScene, texture
 
 W, H, FPS = 320, 240, 15.0
+
+
+def _course() -> Pipeline:
+    """The pipeline of ``--config course`` (the course stage on, the decision on the clock)."""
+    return Pipeline(load_toml("course"))
 
 
 def _forward_flight(z0_m=8.0, speed_mps=1.0, n=40, pan_px_per_frame=0.0):
@@ -33,7 +39,7 @@ def test_in_a_zoom_about_the_foe_what_the_camera_passes_is_off_the_course():
     """Flying at a wall, the image expands about the FOE: the obstacles found away from it
     (the fastest-changing parts of the frame, at its edges) are passed, however fast they
     expand; the window ahead is on the course."""
-    pipe = Pipeline()
+    pipe = _course()
     off, ahead = [], []
     for img, t, _ in _forward_flight():
         for ob in pipe.process(img, t).obstacles:
@@ -47,7 +53,7 @@ def test_in_a_zoom_about_the_foe_what_the_camera_passes_is_off_the_course():
 
 
 def test_the_window_ahead_measures_the_time_to_contact_of_what_the_camera_flies_at():
-    pipe = Pipeline()
+    pipe = _course()
     errors = []
     for img, t, z in _forward_flight():
         for ahead in pipe.process(img, t).obstacles:
@@ -60,7 +66,7 @@ def test_the_window_ahead_measures_the_time_to_contact_of_what_the_camera_flies_
 def test_a_yaw_does_not_look_like_an_approach():
     """The whole image shifting (a turn, 3 px a frame = 45 px/s) moves the window ahead but
     does not grow it: the rotation's shift is taken from the tracks."""
-    pipe = Pipeline()
+    pipe = _course()
     results = [pipe.process(img, t) for img, t, _ in
                _forward_flight(z0_m=1e6, n=30, pan_px_per_frame=3.0)]
     aheads = [r.obstacles[-1] for r in results[10:] if r.obstacles and r.obstacles[-1].kind == "ahead"]
@@ -69,10 +75,19 @@ def test_a_yaw_does_not_look_like_an_approach():
     assert all(r.command is Command.FORWARD for r in results)
 
 
+def test_the_course_preset_turns_the_drone_before_an_object_on_the_axis():
+    """60 frames at 15 fps from 5 m at 1 m/s: the clock predicts contact within
+    decision.ttc_threat_s (2 s) before the end."""
+    pipe = _course()
+    results = [pipe.process(img, t) for img, t in ApproachScene(z0_m=5.0, n_frames=60).frames()]
+    assert results[0].command is Command.FORWARD
+    assert results[-1].command in (Command.LEFT, Command.RIGHT)
+
+
 def test_an_object_coming_at_a_still_camera_is_on_its_course_wherever_it_is():
     """Relative motion: an object flying at the camera keeps its bearing and expands about its
     own centre, so it is on the collision course at the side of the frame too."""
-    pipe = Pipeline()
+    pipe = _course()
     last = [pipe.process(img, t) for img, t in ApproachScene(centre_x=0.2, z0_m=5.0).frames()][-1]
     side = [o for o in last.obstacles if o.kind == "points" and o.approaching]
     assert side and all(o.on_course for o in side)
@@ -81,8 +96,7 @@ def test_an_object_coming_at_a_still_camera_is_on_its_course_wherever_it_is():
 
 def test_switched_off_every_obstacle_counts_and_there_is_no_window_ahead():
     cfg = Config()
-    cfg.course.enabled = False
-    cfg.decision.trigger = "frame"
+    assert not cfg.course.enabled and cfg.decision.trigger == "frame"  # the defaults
     pipe = Pipeline(cfg)
     results = [pipe.process(img, t) for img, t, _ in _forward_flight(n=20)]
     assert all(o.kind == "points" and o.on_course for r in results for o in r.obstacles)
@@ -90,6 +104,6 @@ def test_switched_off_every_obstacle_counts_and_there_is_no_window_ahead():
 
 @pytest.mark.parametrize("mode", ["flow-only"])
 def test_no_window_ahead_without_the_expansion_cue(mode):
-    pipe = Pipeline(mode=mode)
+    pipe = Pipeline(load_toml("course"), mode=mode)
     results = [pipe.process(img, t) for img, t, _ in _forward_flight(n=20)]
     assert not any(o.kind == "ahead" for r in results for o in r.obstacles)

@@ -33,16 +33,14 @@ def test_expanding_object_is_found_approaching_in_its_sector(cx, sector):
 def test_the_similarity_check_keeps_a_real_approach():
     cfg = Config()
     cfg.proximity.min_inliers = 0.75
-    # 60 frames at 15 fps from 5 m: the decision's clock predicts contact within
-    # decision.ttc_threat_s (2 s) from frame 46, 1.9 m away
-    scene = ApproachScene(centre_x=0.5, z0_m=5.0, n_frames=60)
+    scene = ApproachScene(centre_x=0.5, z0_m=5.0)
     results = _run(scene, config=cfg)
-    assert any(o.approaching for r in results[40:] for o in r.obstacles if o.kind == "points")
+    assert any(o.approaching for o in results[-1].obstacles)
     assert results[-1].command in (Command.LEFT, Command.RIGHT)
 
 
 def test_object_on_the_flight_axis_makes_the_drone_turn():
-    results = _run(ApproachScene(centre_x=0.5, z0_m=5.0, n_frames=60))
+    results = _run(ApproachScene(centre_x=0.5, z0_m=5.0))
     assert results[-1].command in (Command.LEFT, Command.RIGHT)
     assert results[0].command is Command.FORWARD
     assert results[-1].velocity.vy_mps != 0
