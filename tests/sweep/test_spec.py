@@ -211,3 +211,12 @@ def test_collision_options_and_pooled_datasets(tmp_path: Path) -> None:
     with pytest.raises(SpecError, match=r"eval\[0\].pooled \(line 4\): must be true or false "
                        r"\(collision only"):
         load(tmp_path / "bad.toml")
+
+
+def test_the_repository_sweep_of_real_footage_names_every_evaluation() -> None:
+    data = ROOT.parent / "shared" / "data"
+    if not (data / "pulp-himax-collision").exists():
+        pytest.skip(f"needs the shared data set {data} (not present outside the looming workplace)")
+    s = load(ROOT / "sweeps" / "real-footage.toml")
+    assert [e.kind for e in s.evals] == ["collision", "collision", "foreground", "tracking"]
+    assert s.evals[0].pooled and len(s.evals[0].datasets) == 2 and len(s.modes) == 4
