@@ -81,10 +81,26 @@ def test_keys_change_with_the_code_the_config_and_the_scenario(tmp_path: Path,
     assert base.isdisjoint(t["key"] for t in tasks_mod.plan(load(tmp_path / "s.toml")))
 
 
-def test_the_code_version_covers_the_package_files() -> None:
-    v = tasks_mod.code_version()
-    assert len(v) == 16 and int(v, 16) >= 0
-    assert tasks_mod._PACKAGE.joinpath("sweep", "tasks.py").exists()
+def test_the_code_version_covers_the_files_that_make_results(tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+
+    pkg = tmp_path / "looming"
+    shutil.copytree(tasks_mod._PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(tasks_mod, "_PACKAGE", pkg)
+
+    def version() -> str:
+        tasks_mod.code_version.cache_clear()
+        return tasks_mod.code_version()
+
+    v = version()
+    assert len(v) == 16
+    (pkg / "sweep" / "tables.py").write_text("# how a table looks\n")
+    (pkg / "_cli" / "cmd_sweep.py").write_text("# the command line\n")
+    assert version() == v
+    (pkg / "perception" / "proximity.py").write_text("# the method\n")
+    assert version() != v
+    tasks_mod.code_version.cache_clear()
 
 
 def test_a_worker_with_other_code_fails_the_task_with_the_reason() -> None:

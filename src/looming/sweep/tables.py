@@ -25,6 +25,15 @@ HEADLINE = {"flight": ("avoided_rate", "obstacles avoided"), "collision": ("f1",
             "foreground": ("f_measure", "F-measure"), "tracking": ("correct_fraction",
                                                                    "correct fraction")}
 CONFIDENCE = 0.95
+#: The figures each evaluation's Markdown table shows first (all are in summary.csv/.parquet).
+SHOWN = {
+    "collision": ("f1", "f1_always_alarm", "auc", "precision", "recall", "accuracy", "events",
+                  "warned", "warned_lo", "warned_hi", "lead_s_median", "false_alarm_rate",
+                  "false_onsets_per_min", "frames"),
+    "foreground": ("f_measure", "precision", "recall", "pixel_error_pct", "pwc"),
+    "tracking": ("correct_fraction", "points", "tracked", "correct", "median_epe_px"),
+}
+MAX_COLUMNS = 16
 COUNTS = ("flights", "failed", "pending", "successes", "obstacles_avoided", "obstacles_total",
           "collisions", "timeouts", "evaluations")
 
@@ -159,7 +168,7 @@ def _f(v: Any, digits: int = 3) -> str:
     if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
         return ""
     if isinstance(v, float):
-        return f"{v:.{digits}f}"
+        return str(int(v)) if v.is_integer() and abs(v) < 1e12 else f"{v:.{digits}f}"
     return str(v)
 
 
@@ -209,11 +218,14 @@ def markdown(summary: Any, df: Any, title: str, meta: dict[str, Any],
             continue
         lines += [f"## eval {kind}", ""]
         fixed = ["setting", "mode", "target", "evaluations", "failed"]
-        metric_cols = [c for c in ev.columns if c not in (*fixed, *axes, "kind", "pending")
-                       and ev[c].notna().any()][:16]
+        present = [c for c in ev.columns if c not in (*fixed, *axes, "kind", "pending")
+                   and ev[c].notna().any()]
+        first = [c for c in SHOWN.get(kind, ()) if c in present]
+        metric_cols = (first + [c for c in present if c not in first])[:MAX_COLUMNS]
         rows = [[str(r[c]) if c in ("setting", "mode", "target") else _f(r[c])
                  for c in fixed + metric_cols] for _, r in ev.iterrows()]
-        lines += [_md_table(fixed + metric_cols, rows), ""]
+        lines += [_md_table(fixed + metric_cols, rows),
+                  "", f"All {len(present)} figures: summary.csv / summary.parquet.", ""]
     failed = df[df["status"] == "failed"]
     if len(failed):
         lines += ["## Failed tasks", ""]

@@ -34,14 +34,24 @@ PINNED = ("numpy", "opencv-contrib-python-headless", "panda3d")
 _PACKAGE = Path(__file__).resolve().parents[1]
 
 
+#: Files of the package that cannot change a task's result (the command line, and how the sweep
+#: schedules, stores and tabulates): not in the code version, so editing them recomputes nothing.
+NOT_HASHED = ("_cli/", "sweep/engines.py", "sweep/store.py", "sweep/run.py", "sweep/tables.py",
+              "sweep/plots.py")
+
+
 @lru_cache(maxsize=1)
 def code_version() -> str:
     """16 hex digits: a hash of every file of the ``looming`` package (sources, scenarios,
-    textures, presets), the Python version and the versions of :data:`PINNED`."""
+    textures, presets) but :data:`NOT_HASHED`, the Python version and the versions of
+    :data:`PINNED`."""
     h = hashlib.sha256()
     for p in sorted(_PACKAGE.rglob("*")):
+        rel = p.relative_to(_PACKAGE).as_posix()
+        if rel.startswith(NOT_HASHED):
+            continue
         if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".pyo"):
-            h.update(p.relative_to(_PACKAGE).as_posix().encode() + b"\0")
+            h.update(rel.encode() + b"\0")
             h.update(p.read_bytes())
     h.update(f"python {sys.version_info.major}.{sys.version_info.minor}".encode())
     for name in PINNED:
