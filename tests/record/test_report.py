@@ -54,7 +54,11 @@ def test_a_run_report_renders_with_its_images_and_video(recorded, clip, tmp_path
         driver.save_screenshot(str(tmp_path / "run.png"))
     assert state["sections"] == ["Run"]
     assert state["external"] == []
-    assert len(state["images"]) == 4 and all(w > 300 for _, w, _ in state["images"])
+    # the moments (first approaching, first avoidance, highest risk) and the four figures
+    moments = [r for r in records if r["command"] != "forward" or r["obstacles"]]
+    assert moments
+    assert 5 <= len(state["images"]) <= 7 and all(w > 100 for _, w, _ in state["images"])
+    assert "<h3>Moments</h3>" in html and "first avoidance (" in html
     (ready, width, height, duration), = state["videos"]
     assert ready >= 2 and (width, height) == size
     assert duration == pytest.approx(len(records) / 15.0, abs=0.2)

@@ -203,9 +203,56 @@ def run_section(page: Page, folder: Path) -> Section:
         sec.body.append("<div><h3>Time per stage</h3>"
                         + table(["stage", "median (ms)", "p99 (ms)"], rows) + "</div>")
     sec.body.append("</div>")
+    if video.exists():
+        sec.body.append(moments(video, records, fa, av))
     for caption, data in run_figures(records):
         sec.body.append(image(data, caption))
     return sec
+
+
+def moments(video: Path, records: list[dict[str, Any]], first_approaching: dict[str, Any] | None,
+            first_avoid: dict[str, Any] | None) -> str:
+    """Frames of the annotated video at the run's moments: the first approaching obstacle, the
+    first avoidance, the highest risk (JPEG, side by side)."""
+    import cv2
+
+    wanted: list[tuple[str, int]] = []
+    if first_approaching:
+        wanted.append(("first approaching obstacle", int(first_approaching["frame"])))
+    if first_avoid:
+        wanted.append((f"first avoidance ({first_avoid['command']})", int(first_avoid["frame"])))
+    risky = [r for r in records if r.get("risk") is not None and "frame" in r]
+    if risky:
+        top = max(risky, key=lambda r: r["risk"])
+        if top["risk"] > 0:
+            wanted.append((f"highest risk ({top['risk']:.2f})", int(top["frame"])))
+    merged: dict[int, list[str]] = {}
+    for label, frame in wanted:  # one picture per frame, its labels joined
+        merged.setdefault(frame, []).append(label)
+    wanted = [(" and ".join(labels), frame) for frame, labels in merged.items()]
+    # the video holds the processed frames in order: a frame's position is its record's
+    position = {r["frame"]: k for k, r in enumerate(r for r in records if "threat" in r)}
+    cells = []
+    cap = cv2.VideoCapture(str(video))
+    try:
+        for label, frame in wanted:
+            if frame not in position:
+                continue
+            cap.set(cv2.CAP_PROP_POS_FRAMES, position[frame])
+            ok, img = cap.read()
+            if not ok:
+                continue
+            if img.shape[1] > 420:
+                img = cv2.resize(img, (420, round(img.shape[0] * 420 / img.shape[1])),
+                                 interpolation=cv2.INTER_AREA)
+            ok, jpeg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 85])
+            if ok:
+                cells.append("<div>" + image(jpeg.tobytes(), f"{label}: frame {frame}",
+                                             mime="image/jpeg") + "</div>")
+    finally:
+        cap.release()
+    return ("<h3>Moments</h3><div class=\"cols moments\">" + "".join(cells) + "</div>"
+            if cells else "")
 
 
 # -- a simulator output -----------------------------------------------------------------------
@@ -279,6 +326,7 @@ th{background:#f0f2f5;font-weight:600}td.num{text-align:right;font-variant-numer
 table.kv th{display:none}table.kv td:first-child{color:#555}
 table.wide{display:block;overflow-x:auto;max-width:100%}
 .cols{display:flex;gap:28px;flex-wrap:wrap}.cols>div{flex:1 1 320px}
+.moments{gap:14px}.moments>div{flex:0 1 auto}.moments img{max-height:300px}
 figure{margin:14px 0}figure img,figure video{max-width:100%;border:1px solid #ddd;border-radius:4px}
 figcaption{color:#555;font-size:12px;margin-top:3px}
 """
