@@ -28,8 +28,8 @@ fi
 if [ ! -x "$venv/bin/python" ]; then
   /usr/bin/python3 -m venv --system-site-packages "$venv"
 fi
-if ! "$venv/bin/python" -c "import looming, rosbags, pytest" 2>/dev/null; then
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check -e "$root[bag,test]" \
+if ! "$venv/bin/python" -c "import looming, rosbags, pytest, foxglove, mcap_protobuf" 2>/dev/null; then
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check -e "$root[bag,test,foxglove]" \
     2>&1 | grep -v '^WARNING: Location' || true
 fi
 "$venv/bin/python" -c "import rospy, rosmaster, sensor_msgs.msg, geometry_msgs.msg, std_msgs.msg; print('rospy ready in $venv')"

@@ -15,8 +15,8 @@ python="${PYTHON:-python3}"
 if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c "import looming, rosbags, pytest, rclpy, sensor_msgs.msg, geometry_msgs.msg, std_msgs.msg" 2>/dev/null; then
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check -e "$root[bag,test,ros2]" \
+if ! "$venv/bin/python" -c "import looming, rosbags, pytest, foxglove, mcap_protobuf, rclpy, sensor_msgs.msg, geometry_msgs.msg, std_msgs.msg" 2>/dev/null; then
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check -e "$root[bag,test,ros2,foxglove]" \
     2>&1 | grep -v '^WARNING: Location' || true
 fi
 "$venv/bin/python" -c "import rclpy, sensor_msgs.msg, geometry_msgs.msg, std_msgs.msg; print('rclpy ready in $venv')"

@@ -177,3 +177,12 @@ def test_a_record_file_must_be_mcap(clip, tmp_path, capsys):
                  "--record", str(tmp_path / "run.txt")])
     assert code == 2
     assert "must end in .mcap" in capsys.readouterr().err
+
+
+def test_the_file_keeps_what_made_it(recorded):
+    out, _ = recorded
+    with open(out / "run.mcap", "rb") as f:
+        meta = {m.name: m.metadata for m in mcap_reader.make_reader(f).iter_metadata()}
+    m = meta["looming"]
+    assert m["mode"] == "proposed" and m["source"] == "approach.mp4"
+    assert "[foreground]" in m["config"] and m["looming_version"]

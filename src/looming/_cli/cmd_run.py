@@ -52,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     observer = None
     try:
         # a file waits for the recorders (every frame is kept); a camera does not
-        recording = start_recording(args, lossless=not source.live)
+        recording = start_recording(args, lossless=not source.live, config=cfg,
+                                    mode=mode.value, source=source.name)
     except BaseException:
         source.close()
         raise

@@ -106,7 +106,9 @@ def run(args: argparse.Namespace) -> int:
         for k in range(args.runs):
             writer = VideoWriter(out / f"run_{k}.mp4", sc.camera.fps) if args.video else None
             # simulated time waits for the recorders: every frame is recorded
-            recording = start_recording(per_run(args, k, args.runs), lossless=True)
+            recording = start_recording(per_run(args, k, args.runs), lossless=True,
+                                        config=cfg, mode=mode.value, scenario=sc.name,
+                                        run=str(k))
             try:
                 on_frame, on_pose = writer, None
                 if recording is not None:

@@ -60,9 +60,20 @@ def per_run(args: argparse.Namespace, k: int, runs: int) -> argparse.Namespace:
     return out
 
 
-def start_recording(args: argparse.Namespace, lossless: bool) -> Background | None:
-    """The recorders asked for on the command line, started (``None`` when none is)."""
-    bg = record_options(args).open(lossless=lossless)
+def start_recording(args: argparse.Namespace, lossless: bool, config: Any = None,
+                    **metadata: str) -> Background | None:
+    """The recorders asked for on the command line, started (``None`` when none is). The MCAP
+    file keeps ``config`` (as TOML), the looming version and ``metadata``."""
+    opts = record_options(args)
+    if not opts.any:
+        return None
+    items = dict(metadata)
+    if config is not None:
+        from looming import __version__
+        from looming.config import to_toml
+
+        items.update(config=to_toml(config, comments=False), looming_version=__version__)
+    bg = opts.with_metadata(**items).open(lossless=lossless)
     if bg is not None:
         for rec in bg.recorders:
             port = getattr(rec, "port", None)

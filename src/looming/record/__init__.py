@@ -14,7 +14,7 @@ when asked for.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from looming.record.frame import FrameRecord, Pose, Recorder, Scene, SceneObject
@@ -41,6 +41,8 @@ class RecordOptions:
     foxglove_port: int = 8765
     rerun: bool = False
     rerun_save: str | Path | None = None
+    #: written into the MCAP file (``looming`` metadata record): what made the recording.
+    metadata: tuple[tuple[str, str], ...] = ()
 
     @property
     def any(self) -> bool:
@@ -54,7 +56,8 @@ class RecordOptions:
                 from looming.record.foxglove import FoxgloveRecorder
 
                 out.append(FoxgloveRecorder(self.mcap, serve=self.foxglove,
-                                            host=self.foxglove_host, port=self.foxglove_port))
+                                            host=self.foxglove_host, port=self.foxglove_port,
+                                            metadata=dict(self.metadata)))
             if self.rerun or self.rerun_save:
                 from looming.record.rerun import RerunRecorder
 
@@ -64,6 +67,10 @@ class RecordOptions:
                 rec.close()
             raise
         return out
+
+    def with_metadata(self, **items: str) -> RecordOptions:
+        """These options with more metadata for the file."""
+        return replace(self, metadata=self.metadata + tuple(items.items()))
 
     def open(self, lossless: bool = False) -> Background | None:
         """The recorders on their own thread, or ``None`` when nothing is asked."""

@@ -138,11 +138,13 @@ class FoxgloveRecorder(Recorder):
         port: the server's port (0: any free one; :attr:`port` tells which).
         name: the server's name shown in Foxglove.
         allow_overwrite: replace an existing file.
+        metadata: written to the file as the MCAP metadata record ``looming`` (the command,
+            the configuration as TOML, the mode, the source).
     """
 
     def __init__(self, mcap_path: str | Path | None = None, serve: bool = False,
                  host: str = "127.0.0.1", port: int = DEFAULT_PORT, name: str = "looming",
-                 allow_overwrite: bool = True) -> None:
+                 allow_overwrite: bool = True, metadata: dict[str, str] | None = None) -> None:
         if mcap_path is None and not serve:
             raise ValueError("a Foxglove recorder needs a file, the server, or both")
         fg = _foxglove("--record FILE.mcap and --foxglove")
@@ -164,6 +166,8 @@ class FoxgloveRecorder(Recorder):
                                           context=self.context)
             except (OSError, RuntimeError) as exc:  # the SDK raises either for a bad path
                 raise LoomingError(f"cannot write {self.path}: {exc}") from None
+            if metadata:
+                self._mcap.write_metadata("looming", {k: str(v) for k, v in metadata.items()})
         if serve:
             self.name = "mcap+foxglove" if self.path is not None else "foxglove"
             try:
