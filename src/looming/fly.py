@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -26,12 +26,16 @@ log = logging.getLogger(__name__)
 def fly(vehicle: str, address: str, source: str | None = None, out_dir: str | Path = "flight",
         config: Config | None = None, mode: Mode | str = Mode.PROPOSED, dry_run: bool = False,
         duration_s: float | None = None, handle_signals: bool = True,
-        on_frame: Callable[[FrameResult, SafeOutput], None] | None = None) -> dict[str, Any]:
+        on_frame: Callable[[FrameResult, SafeOutput], None] | None = None,
+        observers: Sequence[Callable[[Any], None]] = ()) -> dict[str, Any]:
     """Fly ``vehicle`` (a registry name) at ``address`` on frames from ``source`` (a video file,
     an image folder, ``cam:N``; ``None``: the vehicle's own camera) and write ``out_dir``.
 
     A dry run with a ``source`` does not connect to the vehicle at all; a dry run without one
     connects only to read the vehicle's video and link health, and sends nothing.
+
+    ``observers`` are the flight loop's output sinks (recorders); one with an ``attach(vehicle)``
+    method is given the connected vehicle (``None`` in a dry run on a source) first.
 
     Returns the summary (``summary.json``).
     """
@@ -55,7 +59,11 @@ def fly(vehicle: str, address: str, source: str | None = None, out_dir: str | Pa
                 raise LoomingError(f"the {vehicle} vehicle's video did not open")
             src = own
         stack.callback(src.close)
+        for observer in observers:
+            attach = getattr(observer, "attach", None)
+            if attach is not None:
+                attach(connected)
         loop = FlightLoop(pipeline, src, connected, cfg, out_dir, dry_run=dry_run,
                           duration_s=duration_s, handle_signals=handle_signals,
-                          on_frame=on_frame)
+                          on_frame=on_frame, observers=list(observers))
         return loop.run()

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from looming._cli.common import add_config_options, config_from_args, number
+from looming._cli.record_options import add_record_options, finish_recording, start_recording
 from looming.control.loop import MAX_DURATION_S, MIN_DURATION_S
 from looming.vehicles.registry import VEHICLES
 
@@ -32,6 +33,7 @@ def register(p: argparse.ArgumentParser) -> None:
                         f"{MAX_DURATION_S:g} s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(p)
+    add_record_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,11 +49,21 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
         bar.set_postfix_str(f"{safe.control.command.value} {safe.health.value}", refresh=False)
 
+    # a flight never waits for its recorders: they drop frames when they fall behind
+    recording = start_recording(args, lossless=False, config=cfg, mode=mode.value,
+                                vehicle=args.vehicle, source=args.source or "the vehicle's camera")
+    observers = []
+    if recording is not None:
+        from looming.record.observer import RecordingObserver
+
+        observers.append(RecordingObserver(recording, centre_width=cfg.decision.centre_width))
     try:
         summary = fly(args.vehicle, args.connect, args.source, args.out, cfg, mode,
-                      dry_run=args.dry_run, duration_s=args.duration, on_frame=tick)
+                      dry_run=args.dry_run, duration_s=args.duration, on_frame=tick,
+                      observers=observers)
     finally:
         bar.close()
+        finish_recording(recording, args.out)
     f = summary["flight"]
     print(f"{summary['processed']} frames ({f['dropped_frames']} dropped by latest-frame, "
           f"{f['perception_errors']} pipeline errors); sent {f['sent']} (re-sent at "

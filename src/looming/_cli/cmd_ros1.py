@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from looming._cli.ros_common import add_node_options, config_with_options, run_node
+from looming._cli.ros_common import (
+    add_node_options,
+    config_with_options,
+    run_node,
+    start_node_recording,
+)
 
 ORDER = 41
 HELP = ("ROS 1 node for ardrone_autonomy: /ardrone/front/image_raw in, /cmd_vel (tilt fractions) "
@@ -21,5 +26,5 @@ def run(args: argparse.Namespace) -> int:
     from looming.ros.ros1_node import Ros1Node
 
     cfg, mode = config_with_options(args, "ros1")
-    return run_node(Ros1Node(cfg, mode, takeoff=args.takeoff, reset_first=args.reset_first),
-                    "ros1")
+    node = Ros1Node(cfg, mode, takeoff=args.takeoff, reset_first=args.reset_first)
+    return run_node(node, "ros1", start_node_recording(node, args, cfg, "ros1"))

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from looming._cli.ros_common import add_node_options, config_with_options, run_node
+from looming._cli.ros_common import (
+    add_node_options,
+    config_with_options,
+    run_node,
+    start_node_recording,
+)
 
 ORDER = 40
 HELP = "ROS 2 node: sensor_msgs/Image in, geometry_msgs/Twist (m/s, rad/s) on cmd_vel out"
@@ -20,4 +25,5 @@ def run(args: argparse.Namespace) -> int:
     from looming.ros.ros2_node import Ros2Node
 
     cfg, mode = config_with_options(args, "ros2")
-    return run_node(Ros2Node(cfg, mode, takeoff=args.takeoff, domain_id=args.domain_id), "ros2")
+    node = Ros2Node(cfg, mode, takeoff=args.takeoff, domain_id=args.domain_id)
+    return run_node(node, "ros2", start_node_recording(node, args, cfg, "ros2"))

@@ -26,6 +26,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,17 @@ def _sent_json(safe: SafeOutput, velocity: Velocity) -> dict[str, Any]:
             "health": safe.health.value, "reason": safe.reason}
 
 
+@dataclass(frozen=True)
+class FrameEvent:
+    """One processed frame, as the loop's observers see it: the frame, its result, its
+    ``frames.jsonl`` record (``sent`` included) and the loop time since the start, s."""
+
+    frame: Frame
+    result: FrameResult
+    record: dict[str, Any]
+    t_s: float
+
+
 class FlightLoop:
     """One flight. Build it, then :meth:`run` it (blocking); :meth:`stop` lands from anywhere.
 
@@ -76,13 +88,17 @@ class FlightLoop:
         pace: play non-live sources at their frame rate (as a camera would deliver them).
         handle_signals: land on SIGTERM (only from the main thread).
         on_frame: called with each frame's result and what was sent (progress bars).
+        observers: output sinks, each called with a :class:`FrameEvent` of every processed frame
+            once its command is out and its record written (recorders); one that raises is
+            logged and does not stop the flight.
     """
 
     def __init__(self, pipeline: Pipeline, source: Source, vehicle: Vehicle | None,
                  config: Config, out_dir: str | Path, *, dry_run: bool = False,
                  takeoff: bool = True, duration_s: float | None = None, pace: bool = True,
                  handle_signals: bool = True,
-                 on_frame: Callable[[FrameResult, SafeOutput], None] | None = None) -> None:
+                 on_frame: Callable[[FrameResult, SafeOutput], None] | None = None,
+                 observers: list[Callable[[FrameEvent], None]] | None = None) -> None:
         if vehicle is None and not dry_run:
             raise LoomingError("a flight needs a vehicle unless it is a dry run")
         if duration_s is not None:  # NaN would switch the flight-time limit off
@@ -92,6 +108,7 @@ class FlightLoop:
         self.out = Path(out_dir)
         self.dry_run, self.takeoff, self.duration_s = dry_run, takeoff, duration_s
         self.pace, self.handle_signals, self.on_frame = pace, handle_signals, on_frame
+        self.observers = list(observers or [])
         s = config.safety
         self.failsafe = FailSafe(s.stale_after_s, s.land_after_s)
         self.mailbox = LatestFrame()
@@ -250,6 +267,12 @@ class FlightLoop:
         record = result.to_json()
         record["sent"] = _sent_json(safe, sent_v)
         jsonl.write(record)
+        event = FrameEvent(frame, result, record, round(time.monotonic() - self._t0, 6))
+        for observer in self.observers:
+            try:
+                observer(event)
+            except Exception:
+                log.exception("an output observer failed on frame %d", frame.index)
         if self.on_frame is not None:
             self.on_frame(result, safe)
 

@@ -40,6 +40,10 @@ class RecordingObserver:
         self.pose = pose
         self.centre_width = centre_width
 
+    def attach(self, vehicle: Any) -> None:
+        """Report this vehicle's state with each frame (``looming.fly.fly`` calls it)."""
+        self.vehicle = vehicle
+
     def _vehicle_state(self) -> dict[str, Any] | None:
         if self.vehicle is None:
             return None

@@ -55,6 +55,9 @@ class AvoidanceCore:
         self.config = (config or Config()).validate()
         self.pipeline = Pipeline(self.config, mode)
         self.on_result = on_result
+        #: output sinks called with ``(frame, result)`` from the worker thread after each
+        #: processed frame (recorders); one that raises is logged and does not stop the node.
+        self.observers: list[Callable[[Frame, FrameResult], None]] = []
         self.clock = clock
         self.mailbox = LatestFrame()
         self.failsafe: FailSafe | None = None
@@ -170,6 +173,11 @@ class AvoidanceCore:
                 self.on_result(result)
             except Exception:
                 log.exception("publishing the result of frame %d failed", frame.index)
+        for observer in self.observers:
+            try:
+                observer(frame, result)
+            except Exception:
+                log.exception("an output observer failed on frame %d", frame.index)
         return result
 
 
