@@ -7,7 +7,7 @@ import sys
 
 from looming._cli.common import add_config_options, config_from_args, number
 from looming._cli.record_options import add_record_options, finish_recording, start_recording
-from looming.control.loop import MAX_DURATION_S, MIN_DURATION_S
+from looming.flight.loop import MAX_DURATION_S, MIN_DURATION_S
 from looming.vehicles.registry import VEHICLES
 
 ORDER = 20

@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import signal
 import sys
-import threading
 from typing import Any
 
 from looming._cli.common import add_config_options, config_from_args
@@ -36,33 +35,17 @@ def add_node_options(p: argparse.ArgumentParser, section: str, extra: tuple[str,
 
 
 def start_node_recording(node: Any, args: argparse.Namespace, cfg: Config, name: str) -> Any:
-    """The recorders asked for on the command line, fed by the node's core: each processed frame
-    with what the fail-safe lets through at that moment (``None`` when nothing is asked)."""
-    try:
-        recording = start_recording(args, lossless=False, config=cfg, node=name,
-                                    image_topic=getattr(cfg, name).image_topic)
-    except BaseException:
-        node.close()
-        raise
+    """The recorders asked for on the command line, as an observer of the node's flight loop:
+    each processed frame with what was sent after it and the ROS vehicle's state (``None`` when
+    nothing is asked)."""
+    recording = start_recording(args, lossless=False, config=cfg, node=name,
+                                image_topic=getattr(cfg, name).image_topic)
     if recording is None:
         return None
-    from looming.record import FrameRecord
-    from looming.types import Command, Velocity
+    from looming.record.observer import RecordingObserver
 
-    d = cfg.decision
-
-    def observer(frame: Any, result: Any) -> None:
-        safe = node.core.tick()
-        velocity = (Velocity() if safe.control.command is Command.LAND else
-                    safe.control.velocity.clamped(d.max_speed_mps, d.max_vz_mps,
-                                                  d.max_yaw_rate_radps))
-        sent = {"command": safe.control.command.value,
-                "velocity": [round(v, 4) for v in velocity.as_list()],
-                "health": safe.health.value, "reason": safe.reason}
-        recording.submit(FrameRecord(frame.image.copy(), result, sent=sent,
-                                     centre_width=d.centre_width))
-
-    node.core.observers.append(observer)
+    node.loop.observers.append(RecordingObserver(recording, vehicle=node.vehicle,
+                                                 centre_width=cfg.decision.centre_width))
     return recording
 
 
@@ -78,9 +61,9 @@ def config_with_options(args: argparse.Namespace, section: str) -> tuple[Config,
 
 
 def run_node(node: Any, name: str, recording: Any = None) -> int:
-    """Start ``node``, land on SIGINT / SIGTERM or on a fail-safe landing, and return the exit
-    code (0 after a requested landing, 1 after a fail-safe one)."""
-    stop = threading.Event()
+    """Run ``node`` (a :class:`looming.ros.node.RosNode`: the flight loop on a ROS vehicle),
+    land on SIGINT / SIGTERM or on a fail-safe landing, and return the exit code (0 after a
+    requested landing, 1 after a fail-safe one). ``recording``: the recorders to close after."""
     requested: list[str] = []
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -90,17 +73,14 @@ def run_node(node: Any, name: str, recording: Any = None) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        node.start()
         print(f"looming {name}: running (Ctrl-C lands)", file=sys.stderr)
-        node.wait_landed(stop)
+        summary = node.run()
     finally:
-        node.close()
         for s, handler in old.items():
             signal.signal(s, handler)
         finish_recording(recording, None)
-    core = node.core
-    last = node.loop.last
-    reason = last.reason if last is not None else ""
-    print(f"looming {name}: landed ({reason}); {core.processed} frames processed, "
-          f"{core.dropped} dropped, {core.errors} pipeline errors", file=sys.stderr)
+    f = summary["flight"]
+    print(f"looming {name}: landed ({f['land_reason']}); {f['processed']} frames processed, "
+          f"{f['dropped_frames']} dropped, {f['perception_errors']} pipeline errors",
+          file=sys.stderr)
     return 0 if requested else 1
