@@ -21,9 +21,10 @@ if shutil.which("rosmaster") is None:
 mcap_reader = pytest.importorskip("mcap.reader", reason="needs the foxglove extra")
 pytest.importorskip("foxglove", reason="needs the foxglove extra")
 
+from geometry_msgs.msg import Twist  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
-from .test_ros1 import RESULT_WAIT_S, T0_S, master, ros1_env  # noqa: E402, F401
+from .test_ros1 import T0_S, master, ros1_env  # noqa: E402, F401
 
 TOPIC = "/rec/front/image_raw"
 
@@ -43,6 +44,7 @@ def test_the_ros1_node_records_its_frames_and_its_fail_safe(master, bottle_frame
     if not rospy.core.is_initialized():
         rospy.init_node("looming_rec_peer", disable_signals=True)
     camera = rospy.Publisher(TOPIC, Image, queue_size=1)
+    driver = rospy.Subscriber("/rec/cmd_vel", Twist, lambda _m: None, queue_size=10)  # a live link
     log_path = tmp_path / "node.log"
     with open(log_path, "w") as log:
         proc = subprocess.Popen(cmd, env=ros1_env(master), stdout=log, stderr=subprocess.STDOUT)
@@ -60,13 +62,14 @@ def test_the_ros1_node_records_its_frames_and_its_fail_safe(master, bottle_frame
             msg.encoding, msg.step = "rgb8", 3 * msg.width
             msg.data = frame.image[:, :, ::-1].tobytes()
             camera.publish(msg)
-            time.sleep(RESULT_WAIT_S)
+            time.sleep(1 / 15)  # a camera at 15 fps (frames further apart than stale_after_s land)
         proc.wait(timeout=30)  # the camera stopped: the fail-safe lands and the node exits
     finally:
         if proc.poll() is None:
             proc.terminate()
             proc.wait(timeout=10)
         camera.unregister()
+        driver.unregister()
     frames = _json(rec, "/looming/frame")
     health = _json(rec, "/looming/failsafe")
     sent = _json(rec, "/vehicle/sent")

@@ -21,7 +21,7 @@ pytest.importorskip("foxglove", reason="needs the foxglove extra")
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
-from .test_ros2 import NS, RESULT_WAIT_S, Peer  # noqa: E402
+from .test_ros2 import NS, Peer  # noqa: E402
 
 
 def _json(path, topic):
@@ -34,7 +34,7 @@ def _json(path, topic):
 def test_the_node_records_its_frames_and_its_fail_safe(grey_frames, tmp_path):
     rec = tmp_path / "node.mcap"
     cmd = [sys.executable, "-m", "looming", "ros2", "--image-topic", f"{NS}/rec_camera",
-           "--cmd-topic", f"{NS}/rec_cmd_vel", "--obstacles-topic", f"{NS}/rec_obstacles",
+           "--cmd-topic", f"{NS}/cmd_vel", "--obstacles-topic", f"{NS}/rec_obstacles",
            "--node-name", "looming_rec", "--mode", MODE, "--set", "safety.land_after_s=0.5",
            "--record", str(rec)]
     peer = Peer()
@@ -51,7 +51,7 @@ def test_the_node_records_its_frames_and_its_fail_safe(grey_frames, tmp_path):
         time.sleep(1.0)  # discovery settles (best-effort frames before it are lost)
         for frame in grey_frames[:40]:
             peer.publish(frame)
-            time.sleep(RESULT_WAIT_S)
+            time.sleep(1 / 15)  # a camera at 15 fps (frames further apart than stale_after_s land)
         proc.wait(timeout=30)  # the camera stopped: the fail-safe lands and the node exits
     finally:
         if proc.poll() is None:
