@@ -25,6 +25,15 @@ HEADLINE = {"flight": ("avoided_rate", "obstacles avoided"), "collision": ("f1",
             "foreground": ("f_measure", "F-measure"), "tracking": ("correct_fraction",
                                                                    "correct fraction")}
 CONFIDENCE = 0.95
+#: The figures each evaluation's Markdown table shows first (all are in summary.csv/.parquet).
+SHOWN = {
+    "collision": ("f1", "f1_always_alarm", "auc", "precision", "recall", "accuracy", "events",
+                  "warned", "warned_lo", "warned_hi", "lead_s_median", "false_alarm_rate",
+                  "false_onsets_per_min", "frames"),
+    "foreground": ("f_measure", "precision", "recall", "pixel_error_pct", "pwc"),
+    "tracking": ("correct_fraction", "points", "tracked", "correct", "median_epe_px"),
+}
+MAX_COLUMNS = 16
 COUNTS = ("flights", "failed", "pending", "successes", "obstacles_avoided", "obstacles_total",
           "collisions", "timeouts", "evaluations")
 
@@ -42,6 +51,13 @@ def wilson(successes: int, trials: int, confidence: float = CONFIDENCE) -> tuple
     return float(ci.low), float(ci.high)
 
 
+def target_name(target: str | list[str] | None) -> str | None:
+    """A scenario's or dataset's short name (a file's or folder's name; pooled: joined by +)."""
+    if isinstance(target, list):
+        return "+".join(Path(t).name for t in target)
+    return Path(target).name if target and "/" in target else target
+
+
 def task_frame(tasks: list[dict[str, Any]], records: dict[str, dict[str, Any]],
                axes: tuple[str, ...]) -> Any:
     """One row per task of the sweep: its identity, status, error and figures (``status``
@@ -55,8 +71,7 @@ def task_frame(tasks: list[dict[str, Any]], records: dict[str, dict[str, Any]],
             "setting": Setting(tuple((k, t["setting"][k]) for k in axes
                                      if k in t["setting"])).label,
             **{k: t["setting"].get(k) for k in axes},
-            "target": Path(t["target"]).name if t.get("target") and "/" in t["target"]
-            else t.get("target"),
+            "target": target_name(t.get("target")),
             "seed": "scenario" if t["kind"] == "flight" and t.get("seed") is None else t.get("seed"),
             "run": t.get("run"), "status": rec.get("status", "pending"),
             "error": rec.get("error"), "wall_s": rec.get("wall_s"), "cpu_s": rec.get("cpu_s"),
@@ -153,7 +168,7 @@ def _f(v: Any, digits: int = 3) -> str:
     if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
         return ""
     if isinstance(v, float):
-        return f"{v:.{digits}f}"
+        return str(int(v)) if v.is_integer() and abs(v) < 1e12 else f"{v:.{digits}f}"
     return str(v)
 
 
@@ -203,11 +218,14 @@ def markdown(summary: Any, df: Any, title: str, meta: dict[str, Any],
             continue
         lines += [f"## eval {kind}", ""]
         fixed = ["setting", "mode", "target", "evaluations", "failed"]
-        metric_cols = [c for c in ev.columns if c not in (*fixed, *axes, "kind", "pending")
-                       and ev[c].notna().any()][:16]
+        present = [c for c in ev.columns if c not in (*fixed, *axes, "kind", "pending")
+                   and ev[c].notna().any()]
+        first = [c for c in SHOWN.get(kind, ()) if c in present]
+        metric_cols = (first + [c for c in present if c not in first])[:MAX_COLUMNS]
         rows = [[str(r[c]) if c in ("setting", "mode", "target") else _f(r[c])
                  for c in fixed + metric_cols] for _, r in ev.iterrows()]
-        lines += [_md_table(fixed + metric_cols, rows), ""]
+        lines += [_md_table(fixed + metric_cols, rows),
+                  "", f"All {len(present)} figures: summary.csv / summary.parquet.", ""]
     failed = df[df["status"] == "failed"]
     if len(failed):
         lines += ["## Failed tasks", ""]
