@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, get_type_hints
 
 from looming.bounds import check_field, param, suggest
-from looming.errors import ConfigError
+from looming.errors import ConfigError, read_user_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -639,12 +639,7 @@ def load_toml(path: str | Path, base: Config | None = None) -> Config:
     p = Path(path)
     if not p.suffix and not p.exists() and (PRESETS_DIR / f"{p.name}.toml").exists():
         p = PRESETS_DIR / f"{p.name}.toml"
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"configuration file not found: {p}") from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read configuration file {p}: {exc.strerror}") from None
+    text = read_user_text(p, "configuration file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -6,6 +6,31 @@ exception is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import errno
+from pathlib import Path
+
+#: ``errno`` -> the cause in words.
+_CAUSES = {
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "the disk quota is used up",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.EROFS: "the file system is read-only",
+    errno.EISDIR: "it is a folder",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.EEXIST: "a file of that name is in the way",
+    errno.ENOENT: "it does not exist",
+    errno.ENAMETOOLONG: "the name is too long",
+    errno.EFBIG: "the file is too large for the file system",
+    errno.ELOOP: "too many symbolic links",
+    errno.EIO: "an input/output error (a failing disk or a lost connection)",
+}
+
+
+def cause(exc: OSError) -> str:
+    """The reason of an ``OSError`` in words (``permission denied``, ``the disk is full``)."""
+    return _CAUSES.get(exc.errno or 0, exc.strerror or str(exc))
+
 
 class LoomingError(Exception):
     """A user-facing error: a bad file, a bad option, a missing optional dependency."""
@@ -75,3 +100,34 @@ def ended_by(exc: BaseException | None) -> str:
     if isinstance(exc, KeyboardInterrupt):
         return "SIGINT"
     return "error"
+
+
+#: text files a user gives (configurations, scenarios) larger than this are refused.
+MAX_TEXT_BYTES = 8 << 20
+
+
+def read_user_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of a file the user named (``what``: ``configuration file``), a UTF-8
+    byte-order mark dropped; one sentence naming the cause when it cannot be read: missing,
+    permission, a folder, too large, binary, another encoding."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if p.is_dir():
+            raise ConfigError(f"the {what} {p} is a folder, not a file")
+        if size > MAX_TEXT_BYTES:
+            raise ConfigError(f"the {what} {p} is {size / 2**20:.0f} MB: not a {what} "
+                              f"(at most {MAX_TEXT_BYTES >> 20} MB)")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{what} not found: {p}") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read the {what} {p}: {cause(exc)}") from None
+    if b"\x00" in data:
+        raise ConfigError(f"the {what} {p} is a binary file, not TOML text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ConfigError(f"the {what} {p} is not UTF-8 text (byte 0x{data[exc.start]:02x} on "
+                          f"line {line}): save it as UTF-8") from None

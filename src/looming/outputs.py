@@ -20,7 +20,6 @@ Errors are :class:`~looming.errors.OutputError`: one sentence naming the file an
 from __future__ import annotations
 
 import contextlib
-import errno
 import json
 import os
 import shutil
@@ -28,26 +27,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from looming.errors import OutputError, Stopped
-
-#: ``errno`` -> what it means for an output, in words.
-_CAUSES = {
-    errno.ENOSPC: "the disk is full",
-    errno.EDQUOT: "the disk quota is used up",
-    errno.EACCES: "permission denied",
-    errno.EPERM: "permission denied",
-    errno.EROFS: "the file system is read-only",
-    errno.EISDIR: "it is a folder",
-    errno.ENOTDIR: "a part of the path is a file, not a folder",
-    errno.EEXIST: "a file of that name is in the way",
-    errno.ENAMETOOLONG: "the name is too long",
-    errno.EFBIG: "the file is too large for the file system",
-}
-
-
-def cause(exc: OSError) -> str:
-    """The reason of an ``OSError`` in words (``the disk is full``)."""
-    return _CAUSES.get(exc.errno or 0, exc.strerror or str(exc))
+from looming.errors import OutputError, Stopped, cause
 
 
 def output_error(path: str | Path, exc: OSError, what: str = "write") -> OutputError:
@@ -245,7 +225,7 @@ class DiskGuard:
     is, so the work stops while the outputs can still be finished (a video's index, a summary).
     Checked every ``every`` calls of :meth:`check` (``statvfs`` is cheap, but not free)."""
 
-    def __init__(self, path: str | Path, margin_bytes: int = 4 << 20, every: int = 1) -> None:
+    def __init__(self, path: str | Path, margin_bytes: int = 1 << 20, every: int = 1) -> None:
         self.path = Path(path)
         self.margin_bytes = margin_bytes
         self.every = max(1, every)

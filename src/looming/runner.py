@@ -16,10 +16,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError, OutputError, ended_by
+from looming.errors import LoomingError, OutputError, SourceError, ended_by
 from looming.outputs import DiskGuard, JsonlWriter, ReservedJson, prepare_dir, whole_step
 from looming.perception.pipeline import Pipeline
-from looming.sources.base import Frame, Source
+from looming.sources.base import MAX_SIDE_PX, Frame, Source, size_problem
 from looming.stats import StreamingPercentiles
 from looming.types import Command, FrameResult
 
@@ -80,6 +80,8 @@ class RunStats:
     wall_s: float = 0.0
     first_approaching: dict[str, Any] | None = None
     first_avoid: dict[str, Any] | None = None
+    #: why frames were skipped (``frames of 1x1 px, ...``), or ``""``
+    skip_reason: str = ""
 
     def add(self, result: FrameResult) -> None:
         self.processed += 1
@@ -129,18 +131,27 @@ def iterate(pipeline: Pipeline, source: Source, max_frames: int | None = None,
     for frame in source.frames():
         if max_frames is not None and stats.frames >= max_frames:
             break
-        result = _process(pipeline, frame, stats)
+        result = _process(pipeline, frame, stats, source.name)
         if result is not None:
             yield frame, result
 
 
-def _process(pipeline: Pipeline, frame: Frame, stats: RunStats) -> FrameResult | None:
+def _process(pipeline: Pipeline, frame: Frame, stats: RunStats, name: str = "source"
+             ) -> FrameResult | None:
     """The pipeline's result for ``frame``, counted in ``stats``; ``None`` for a frame that
     could not be decoded (skipped and counted)."""
     stats.frames += 1
     if frame.image is None or frame.image.size == 0:
         log.warning("frame %d could not be decoded: skipped", frame.index)
         stats.skipped += 1
+        return None
+    problem = size_problem(frame.image)
+    if problem:
+        if frame.image.shape[0] > MAX_SIDE_PX or frame.image.shape[1] > MAX_SIDE_PX:
+            raise SourceError(f"{name}: frame {frame.index} is {problem}")
+        log.warning("frame %d is %s: skipped", frame.index, problem)
+        stats.skipped += 1
+        stats.skip_reason = f"frames of {problem}"
         return None
     result = pipeline.process(frame.image, frame.t_s, frame.index)
     stats.add(result)
@@ -189,7 +200,7 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
                     break
                 guard.check(f"{jsonl.lines} frames")
                 with whole_step():  # a stop signal waits for the frame to be written
-                    result = _process(pipeline, frame, stats)
+                    result = _process(pipeline, frame, stats, source.name)
                     if result is None:
                         continue
                     if result.reset:
@@ -204,8 +215,9 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
                     if on_frame is not None:
                         on_frame(frame, result)
         if stats.processed == 0:
+            why = source.why_unreadable or stats.skip_reason
             raise LoomingError(f"{source.name}: no frame could be read"
-                               + (f" ({source.why_unreadable})" if source.why_unreadable else ""))
+                               + (f" ({why})" if why else ""))
     except BaseException as exc:
         failure = exc
         raise

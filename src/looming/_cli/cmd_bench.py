@@ -12,19 +12,23 @@ import json
 import sys
 from typing import Any
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, number
 
 ORDER = 40
 HELP = "benchmark the pipeline per stage (ms median / p99, fps, memory), or its live latency"
 
 
 def _size(text: str) -> tuple[int, int]:
+    from looming.sources.base import MAX_SIDE_PX, MIN_SIDE_PX
+
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"--size expects WIDTHxHEIGHT, got '{text}'") from None
-    if w < 16 or h < 16:
-        raise argparse.ArgumentTypeError(f"--size {text} is too small (at least 16x16)")
+    if not (MIN_SIDE_PX <= w <= MAX_SIDE_PX and MIN_SIDE_PX <= h <= MAX_SIDE_PX):
+        raise argparse.ArgumentTypeError(
+            f"--size must be WIDTHxHEIGHT with each side in [{MIN_SIDE_PX}, {MAX_SIDE_PX}] px, "
+            f"got '{text}'")
     return w, h
 
 
@@ -36,21 +40,21 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", action="append", type=_size, default=[], metavar="WxH",
                    help="resize frames to this (repeatable; default 640x360 and 1280x720; "
                    "320x180 with --memory)")
-    p.add_argument("--frames", type=int, default=None, metavar="N",
+    p.add_argument("--frames", type=number(1, 10**7, integer=True), default=None, metavar="N",
                    help="frames to time (default: the clip once, 250 for bikes, 90 synthetic; "
                    "20000 with --memory); clips loop with time running on")
-    p.add_argument("--warmup", type=int, default=30, metavar="N", help="untimed frames first")
-    p.add_argument("--passes", type=int, default=1, metavar="N",
+    p.add_argument("--warmup", type=number(0, 10**6, integer=True), default=30, metavar="N", help="untimed frames first")
+    p.add_argument("--passes", type=number(1, 1000, integer=True), default=1, metavar="N",
                    help="time the clip N times on fresh pipelines and also report each frame's "
                    "fastest pass (total_fastest: the cost without interference, on a busy machine)")
-    p.add_argument("--threads", type=int, nargs="+", default=[1], metavar="N",
+    p.add_argument("--threads", type=number(1, 256, integer=True), nargs="+", default=[1], metavar="N",
                    help="OpenCV threads (default 1; several values show the scaling)")
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     p.add_argument("--live", action="store_true",
                    help="release frames at --rate from a capture thread (latest-frame mailbox) "
                    "and report the latency from arrival to command, and the frames dropped")
-    p.add_argument("--rate", type=float, default=30.0, metavar="HZ", help="--live frame rate")
-    p.add_argument("--slow-ms", type=float, default=0.0, metavar="MS",
+    p.add_argument("--rate", type=number(0.1, 1000.0, unit="Hz"), default=30.0, metavar="HZ", help="--live frame rate")
+    p.add_argument("--slow-ms", type=number(0.0, 10000.0, unit="ms"), default=0.0, metavar="MS",
                    help="--live: extra busy time per frame, to show dropping instead of a backlog")
     p.add_argument("--memory", action="store_true",
                    help="long run on one pipeline: resident memory at the start and the end")
@@ -93,12 +97,6 @@ def run(args: argparse.Namespace) -> int:
     from looming import bench
     from looming.errors import LoomingError
 
-    if args.frames is not None and args.frames < 1:
-        raise LoomingError("--frames must be at least 1")
-    if args.passes < 1:
-        raise LoomingError("--passes must be at least 1")
-    if any(t < 1 for t in args.threads):
-        raise LoomingError("--threads must be at least 1")
     if args.live and args.memory:
         raise LoomingError("--live and --memory are separate runs: give one of them")
     cfg, mode = config_from_args(args)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from looming._cli.common import number
 from looming._cli.ros_common import add_node_options, config_with_options, run_node
 
 ORDER = 40
@@ -12,7 +13,7 @@ HELP = "ROS 2 node: sensor_msgs/Image in, geometry_msgs/Twist (m/s, rad/s) on cm
 
 def register(p: argparse.ArgumentParser) -> None:
     add_node_options(p, "ros2", extra=("emergency_topic",))
-    p.add_argument("--domain-id", type=int, default=None,
+    p.add_argument("--domain-id", type=number(0, 232, integer=True), default=None,
                    help="ROS_DOMAIN_ID for this node (default: the environment's)")
 
 

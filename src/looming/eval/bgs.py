@@ -163,6 +163,11 @@ def evaluate_foreground(path: str | Path, config: Config | None = None,
             raise DatasetError(f"{gt_path} is missing: a {LAYOUT} folder needs a mask per "
                                f"scored frame")
         gt = read_grey(gt_path)
+        if gt.shape != video.roi.shape:
+            raise DatasetError(
+                f"the ground-truth mask {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the frames "
+                f"and ROI.bmp are {video.roi.shape[1]}x{video.roi.shape[0]}"
+            )
         for v in VARIANTS:
             c = score_mask(masks[v], gt, video.roi)
             scores[v].add(c)

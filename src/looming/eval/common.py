@@ -17,7 +17,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError
+from looming.errors import LoomingError, cause
 
 
 class DatasetError(LoomingError):
@@ -40,11 +40,19 @@ def require_file(folder: Path, name: str, layout: str) -> Path:
     return p
 
 
+def _why(path: Path) -> str:
+    try:
+        with path.open("rb") as f:
+            return "it is empty" if not f.read(1) else "not an image OpenCV reads, or damaged"
+    except OSError as exc:
+        return cause(exc)
+
+
 def read_grey(path: Path) -> np.ndarray:
     """``(H, W) uint8`` grey image, or :class:`DatasetError` when it cannot be decoded."""
     img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if img is None:
-        raise DatasetError(f"cannot read the image {path}")
+        raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img
 
 
@@ -52,7 +60,7 @@ def read_bgr(path: Path) -> np.ndarray:
     """``(H, W, 3) uint8`` BGR image, or :class:`DatasetError` when it cannot be decoded."""
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
-        raise DatasetError(f"cannot read the image {path}")
+        raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img
 
 

@@ -11,17 +11,18 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import math
+import functools
 import re
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
-from looming.errors import LoomingError
+from looming.bounds import check_field, param
+from looming.errors import ConfigError, LoomingError, read_user_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -36,39 +37,60 @@ class ScenarioError(LoomingError, ValueError):
     """A scenario file or name is invalid."""
 
 
+#: the most obstacles (and backdrop trees) a scenario may hold: each costs render memory and
+#: time (500 trees: 1.2 GB and 53 s for a 1 s flight; 3000 took 5.5 GB).
+MAX_OBSTACLES = 200
+#: the largest camera side, px (a 100000 x 100000 camera crashed the renderer).
+MAX_CAMERA_PX = 4096
+_XY_M = 1000.0  # the world is a square of 2 km
+
+
 @dataclass(frozen=True)
 class DroneSpec:
     """The simulated vehicle (``[drone]``)."""
 
-    start: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    yaw_deg: float = 0.0
-    speed_mps: float = 1.0
-    radius_m: float = 0.3
-    goal_x_m: float = 12.0
-    max_time_s: float = 30.0
-    physics_hz: float = 60.0
-    tau_s: float = 0.25
-    max_accel_mps2: float = 2.0
-    max_speed_mps: float = 2.0
-    max_yaw_rate_radps: float = 1.5
-    wobble_deg: float = 1.0
-    wobble_tau_s: float = 0.4
-    attitude_tau_s: float = 0.15
+    start: tuple[float, float, float] = param(
+        (0.0, 0.0, 1.0), "start position x, y, z (z above the ground)", unit="m",
+        lo=(-_XY_M, -_XY_M, 0.0), hi=(_XY_M, _XY_M, 100.0))
+    yaw_deg: float = param(0.0, "start heading, from x toward y", unit="deg", lo=-360.0, hi=360.0)
+    speed_mps: float = param(1.0, "cruise speed", unit="m/s", lo=0.05, hi=20.0)
+    radius_m: float = param(0.3, "collision radius", unit="m", lo=0.01, hi=5.0)
+    goal_x_m: float = param(12.0, "the goal line, ahead of the start", unit="m", lo=-_XY_M,
+                            hi=_XY_M)
+    max_time_s: float = param(30.0, "time limit", unit="s", lo=0.1, hi=3600.0)
+    physics_hz: float = param(60.0, "physics rate, a whole multiple of camera.fps", unit="Hz",
+                              lo=1.0, hi=2000.0)
+    tau_s: float = param(0.25, "time constant of the velocity tracking", unit="s", lo=0.01,
+                         hi=10.0)
+    max_accel_mps2: float = param(2.0, "acceleration limit", unit="m/s^2", lo=0.01, hi=100.0)
+    max_speed_mps: float = param(2.0, "speed limit", unit="m/s", lo=0.05, hi=30.0)
+    max_yaw_rate_radps: float = param(1.5, "yaw-rate limit", unit="rad/s", lo=0.01, hi=20.0)
+    wobble_deg: float = param(1.0, "standard deviation of the attitude wobble", unit="deg",
+                              lo=0.0, hi=30.0)
+    wobble_tau_s: float = param(0.4, "correlation time of the wobble", unit="s", lo=0.01,
+                                hi=10.0)
+    attitude_tau_s: float = param(0.15, "lag of the tilt behind the acceleration", unit="s",
+                                  lo=0.01, hi=10.0)
 
 
 @dataclass(frozen=True)
 class CameraSpec:
     """The forward camera (``[camera]``); defaults like the AR.Drone 2.0 front camera as streamed."""
 
-    width: int = 640
-    height: int = 360
-    hfov_deg: float = 90.0
-    fps: float = 15.0
-    latency_s: float = 0.0
-    noise_std: float = 2.0
-    pitch_deg: float = 0.0
-    motion_blur: float = 0.0
-    exposure_std: float = 0.0
+    width: int = param(640, "image width", unit="px", lo=16, hi=MAX_CAMERA_PX)
+    height: int = param(360, "image height", unit="px", lo=16, hi=MAX_CAMERA_PX)
+    hfov_deg: float = param(90.0, "horizontal field of view (a pinhole: under 180)", unit="deg",
+                            lo=10.0, hi=170.0)
+    fps: float = param(15.0, "frame rate", unit="Hz", lo=1.0, hi=240.0)
+    latency_s: float = param(0.0, "delivery delay, rounded to whole frames", unit="s", lo=0.0,
+                             hi=5.0)
+    noise_std: float = param(2.0, "Gaussian sensor noise", unit="grey levels", lo=0.0, hi=100.0)
+    pitch_deg: float = param(0.0, "camera pitch on the body, nose up positive", unit="deg",
+                             lo=-90.0, hi=90.0)
+    motion_blur: float = param(0.0, "exposure as a fraction of the frame period (0 = no blur)",
+                               lo=0.0, hi=1.0)
+    exposure_std: float = param(0.0, "per-frame step of the log gain's random walk", lo=0.0,
+                                hi=1.0)
 
 
 @dataclass(frozen=True)
@@ -76,39 +98,50 @@ class ObstacleSpec:
     """One obstacle (``[[obstacles]]``). Trees use ``radius_m``/``height_m``; the others
     ``size_m`` = [length along x at yaw 0, width, height] and ``yaw_deg``."""
 
-    kind: str
-    position: tuple[float, float]
-    radius_m: float = 0.0
-    height_m: float = 0.0
-    size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    yaw_deg: float = 0.0
-    texture: str = ""
-    name: str = ""
+    kind: str = param("tree", "tree, car, box or wall", choices=OBSTACLE_KINDS)
+    position: tuple[float, float] = param((0.0, 0.0), "centre of the footprint x, y", unit="m",
+                                          lo=-_XY_M, hi=_XY_M)
+    radius_m: float = param(0.0, "trunk radius (trees)", unit="m", lo=0.01, hi=50.0)
+    height_m: float = param(0.0, "height (trees)", unit="m", lo=0.01, hi=200.0)
+    size_m: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), "length along x at yaw 0, width, height (car, box, wall)", unit="m",
+        lo=0.01, hi=_XY_M)
+    yaw_deg: float = param(0.0, "orientation of a car, box or wall", unit="deg", lo=-360.0,
+                           hi=360.0)
+    texture: str = param("", "a built-in texture or an image path ('' = by kind)")
+    name: str = param("", "the name used in collided_with ('' = <kind> <n>)")
 
 
 @dataclass(frozen=True)
 class SceneSpec:
     """The surroundings (``[scene]``)."""
 
-    ground: str = "grass"
-    backdrop_trees: int = 24
-    backdrop_radius_m: tuple[float, float] = (18.0, 40.0)
-    light_azimuth_deg: float = 150.0
-    light_elevation_deg: float = 50.0
-    light: float = 0.85
-    ambient: float = 0.45
+    ground: str = param("grass", "ground texture")
+    backdrop_trees: int = param(24, "scattered trees around the scene", lo=0, hi=MAX_OBSTACLES)
+    backdrop_radius_m: tuple[float, float] = param(
+        (18.0, 40.0), "their distance from the middle of the course, min and max", unit="m",
+        lo=0.0, hi=_XY_M)
+    light_azimuth_deg: float = param(150.0, "where the sun shines from, from x toward y",
+                                     unit="deg", lo=-360.0, hi=360.0)
+    light_elevation_deg: float = param(50.0, "the sun's elevation", unit="deg", lo=0.0, hi=90.0)
+    light: float = param(0.85, "sun intensity", lo=0.0, hi=4.0)
+    ambient: float = param(0.45, "sky light intensity", lo=0.0, hi=4.0)
 
 
 @dataclass(frozen=True)
 class RandomizeSpec:
     """Per-run variation (``[randomize]``): run k of seed s draws from ``(s, k)``."""
 
-    seed: int = 0
-    start_y_m: tuple[float, float] = (0.0, 0.0)
-    start_x_m: tuple[float, float] = (0.0, 0.0)
-    jitter_m: float = 0.0
-    textures: bool = True
-    light_deg: float = 10.0
+    seed: int = param(0, "default seed (--seed overrides)", lo=0, hi=2**32 - 1)
+    start_y_m: tuple[float, float] = param((0.0, 0.0), "start offset across the course, min and "
+                                           "max", unit="m", lo=-100.0, hi=100.0)
+    start_x_m: tuple[float, float] = param((0.0, 0.0), "start offset along the course, min and "
+                                           "max", unit="m", lo=-100.0, hi=100.0)
+    jitter_m: float = param(0.0, "each obstacle moves by up to this in x and y", unit="m",
+                            lo=0.0, hi=100.0)
+    textures: bool = param(True, "vary the texture patterns per run")
+    light_deg: float = param(10.0, "the sun's azimuth varies by up to this", unit="deg", lo=0.0,
+                             hi=180.0)
 
 
 @dataclass(frozen=True)
@@ -126,9 +159,18 @@ class Scenario:
         """A copy with some keys of ``drone``, ``camera``, ``scene`` or ``randomize`` replaced."""
         out = self
         for table, values in tables.items():
+            if table not in _TABLE_TYPES:
+                raise ScenarioError(f"unknown scenario table '{table}': choose one of "
+                                    f"{', '.join(_TABLE_TYPES)}")
             spec = getattr(out, table)
-            out = dataclasses.replace(out, **{table: dataclasses.replace(spec, **values)})
+            lines = _Lines("")
+            checked = _table(self.name, lines, table, values, type(spec))
+            given = {k: getattr(checked, k) for k in values}
+            out = dataclasses.replace(out, **{table: dataclasses.replace(spec, **given)})
         return out
+
+
+_SPECS = (DroneSpec, CameraSpec, ObstacleSpec, SceneSpec, RandomizeSpec)
 
 
 @dataclass(frozen=True)
@@ -171,8 +213,6 @@ _REQUIRED = {
     "drone": ("start", "speed_mps", "radius_m", "goal_x_m", "max_time_s"),
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
 }
-_POSITIVE = {"speed_mps", "radius_m", "max_time_s", "physics_hz", "tau_s", "max_accel_mps2",
-             "max_speed_mps", "wobble_tau_s", "attitude_tau_s", "width", "height", "hfov_deg", "fps", "height_m"}
 
 
 class _Lines:
@@ -219,54 +259,45 @@ def _fail(src: str, lines: _Lines, table: str, key: str, msg: str) -> ScenarioEr
     return ScenarioError(f"{src}: {_key_name(table, key)}{_where(lines, table, key)}: {msg}")
 
 
-def _convert(src: str, lines: _Lines, table: str, key: str, value: Any, default: Any) -> Any:
-    def bad(what: str) -> ScenarioError:
-        return _fail(src, lines, table, key, f"must be {what}, got {value!r}")
-
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise bad("true or false")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad("an integer")
-        if key in _POSITIVE and value <= 0:
-            raise bad("positive")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise bad("a number")
-        if key in _POSITIVE and value <= 0:
-            raise bad("positive")
-        if value < 0 and key not in ("yaw_deg", "pitch_deg", "light_azimuth_deg"):
-            raise bad("at least 0")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise bad("a string")
-        return value
-    if isinstance(default, tuple):
-        n = len(default)
-        if (not isinstance(value, list) or len(value) != n or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value)):
-            raise bad(f"a list of {n} numbers")
+def _convert(src: str, lines: _Lines, table: str, key: str, value: Any,
+             f: dataclasses.Field[Any]) -> Any:
+    """``value`` checked against the field's type and range (:mod:`looming.bounds`); lists of
+    numbers become tuples, integers become floats where the field is a float."""
+    try:
+        check_field(key, value, _hint(f), f.metadata, f.default)
+    except ConfigError as exc:
+        raise _fail(src, lines, table, key, str(exc).removeprefix(f"{key} ")) from None
+    if isinstance(value, list):
         return tuple(float(v) for v in value)
-    raise AssertionError(default)  # pragma: no cover
+    if _hint(f) is float:
+        return float(value)
+    return value
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return get_type_hints(cls)
+
+
+def _hint(f: dataclasses.Field[Any]) -> Any:
+    for cls in _SPECS:
+        if f.name in cls.__dataclass_fields__ and cls.__dataclass_fields__[f.name] is f:
+            return _hints(cls)[f.name]
+    raise AssertionError(f.name)  # pragma: no cover
 
 
 def _table(src: str, lines: _Lines, name: str, data: Any, cls: type, required: tuple[str, ...] = ()
            ) -> Any:
     if not isinstance(data, dict):
         raise _fail(src, lines, "", name, "must be a table")
-    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {}
     for key, value in data.items():
-        if key not in defaults:
-            close = difflib.get_close_matches(key, list(defaults), n=1, cutoff=0.5)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(defaults)}"
+        if key not in fields:
+            close = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.5)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(fields)}"
             raise _fail(src, lines, name, key, f"unknown key{hint}")
-        values[key] = _convert(src, lines, name, key, value, defaults[key])
+        values[key] = _convert(src, lines, name, key, value, fields[key])
     for key in required:
         if key not in values:
             raise ScenarioError(f"{src}: [{name}]{_where(lines, name, '')} is missing the required "
@@ -298,11 +329,8 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
         if key not in data:
             raise ScenarioError(f"{src}: [[obstacles]] #{i + 1} ({kind}){_where(lines, table, '')} "
                                 f"is missing the required key '{key}'")
-    defaults = {f.name: f.default for f in dataclasses.fields(ObstacleSpec)}
-    defaults["kind"], defaults["position"] = "", (0.0, 0.0)
-    values = {k: _convert(src, lines, table, k, v, defaults[k]) for k, v in data.items()}
-    if kind != "tree" and min(values["size_m"]) <= 0:
-        raise _fail(src, lines, table, "size_m", "must be three positive lengths")
+    fields = {f.name: f for f in dataclasses.fields(ObstacleSpec)}
+    values = {k: _convert(src, lines, table, k, v, fields[k]) for k, v in data.items()}
     return ObstacleSpec(**values)
 
 
@@ -329,14 +357,17 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise _fail(source, lines, "", "obstacles", "must be an array of tables [[obstacles]]")
+    if len(obstacles) > MAX_OBSTACLES:
+        raise _fail(source, lines, "", "obstacles", f"must hold at most {MAX_OBSTACLES} "
+                    f"obstacles (each costs render memory), got {len(obstacles)}")
     obs = tuple(_obstacle(source, lines, i, ob) for i, ob in enumerate(obstacles))
     obs = tuple(dataclasses.replace(o, name=o.name or f"{o.kind} {i + 1}")
                 for i, o in enumerate(obs))
-    r = tables["randomize"]
-    for key in ("start_y_m", "start_x_m"):
-        lo, hi = getattr(r, key)
+    for table, key in (("randomize", "start_y_m"), ("randomize", "start_x_m"),
+                       ("scene", "backdrop_radius_m")):
+        lo, hi = getattr(tables[table], key)
         if hi < lo:
-            raise _fail(source, lines, "randomize", key, "must be [min, max] with min <= max")
+            raise _fail(source, lines, table, key, "must be [min, max] with min <= max")
     d = tables["drone"]
     if d.goal_x_m <= d.start[0]:
         raise _fail(source, lines, "drone", "goal_x_m", "must lie ahead of the start (x)")
@@ -354,9 +385,13 @@ def load(spec: str | Path) -> Scenario:
     """A scenario from a file path or a built-in name."""
     path = Path(spec)
     if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
+        if not path.exists():
             raise ScenarioError(f"scenario file {path} does not exist")
-        return parse(path.read_text(encoding="utf-8"), str(path))
+        try:
+            text = read_user_text(path, "scenario file")
+        except ConfigError as exc:
+            raise ScenarioError(str(exc)) from None
+        return parse(text, str(path))
     names = builtin_names()
     if str(spec) not in names:
         close = difflib.get_close_matches(str(spec), names, n=1, cutoff=0.4)

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from looming.errors import SourceError, require
+from looming.errors import SourceError, cause, require
 from looming.ros.image import decode_compressed, decode_image
 from looming.sources.base import Frame, Source
 
@@ -32,7 +32,30 @@ IMAGE_TYPES = {
 }
 
 
+#: how each kind of bag file starts
+_MAGIC = {".bag": (b"#ROSBAG V2.0\n", "a ROS 1 bag"), ".mcap": (b"\x89MCAP0\r\n", "an MCAP file"),
+          ".db3": (b"SQLite format 3\x00", "a ROS 2 SQLite bag")}
+
+
+def _check_file(path: Path) -> None:
+    """One sentence naming the cause when ``path`` is not the bag its suffix says."""
+    if path.is_dir():
+        return
+    magic, what = _MAGIC.get(path.suffix.lower(), (b"", ""))
+    try:
+        with path.open("rb") as f:
+            head = f.read(max(len(magic), 1))
+    except OSError as exc:
+        raise SourceError(f"cannot read {path}: {cause(exc)}") from None
+    if not head:
+        raise SourceError(f"{path} is empty (0 bytes)")
+    if magic and not head.startswith(magic):
+        raise SourceError(f"{path} is not {what} (it does not start like one): a damaged file, "
+                          "or another format with that suffix")
+
+
 def _open_reader(path: Path) -> Any:
+    _check_file(path)
     highlevel = require("rosbags.highlevel", "rosbags", "bag", "Reading ROS bags")
     typesys = require("rosbags.typesys", "rosbags", "bag", "Reading ROS bags")
     # Bags without embedded definitions (some ROS 2 bags) are read with the standard types.
@@ -41,7 +64,10 @@ def _open_reader(path: Path) -> Any:
     try:
         reader.open()
     except Exception as exc:  # rosbags raises several types for unreadable files
-        raise SourceError(f"cannot read {path} as a ROS bag: {exc}") from None
+        detail = ("it is damaged or truncated" if isinstance(exc, (UnicodeError, EOFError,
+                                                                    ValueError, KeyError))
+                  else str(exc) or type(exc).__name__)
+        raise SourceError(f"cannot read {path} as a ROS bag: {detail}") from None
     return reader
 
 
@@ -114,7 +140,7 @@ class BagSource(Source):
             conns = [c for c in reader.connections if c.topic == self.topic]
             kind = IMAGE_TYPES[self.msgtype]
             t0_ns: int | None = None
-            for index, (conn, record_ns, raw) in enumerate(reader.messages(connections=conns)):
+            for index, (conn, record_ns, raw) in enumerate(_messages(reader, conns, self.path)):
                 try:
                     msg = reader.deserialize(raw, conn.msgtype)
                     stamp = msg.header.stamp
@@ -138,6 +164,23 @@ class BagSource(Source):
                 yield Frame(image, (stamp_ns - t0_ns) / 1e9, index)
         finally:
             reader.close()
+
+
+def _messages(reader: Any, conns: list[Any], path: Path) -> Iterator[Any]:
+    """The reader's messages; a bag damaged part of the way ends with a :class:`SourceError`
+    after the frames before the damage."""
+    it = iter(reader.messages(connections=conns))
+    n = 0
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise SourceError(f"{path} is damaged after message {n} of the topic "
+                              f"({type(exc).__name__}: {exc})") from None
+        n += 1
+        yield item
 
 
 STORAGES = ("ros1", "sqlite3", "mcap")

@@ -13,6 +13,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: frame sides looming takes, px: smaller frames hold nothing to track (and no video can be
+#: written of them); larger ones cost gigabytes (8000 x 6000 took 2.9 GB).
+MIN_SIDE_PX, MAX_SIDE_PX = 16, 4096
+
+
+def size_problem(image: np.ndarray) -> str:
+    """``""`` for a frame of a size looming takes, else why not (``1x1 px: smaller than 16x16
+    px``)."""
+    h, w = image.shape[:2]
+    if w < MIN_SIDE_PX or h < MIN_SIDE_PX:
+        return f"{w}x{h} px, smaller than {MIN_SIDE_PX}x{MIN_SIDE_PX} px"
+    if w > MAX_SIDE_PX or h > MAX_SIDE_PX:
+        return (f"{w}x{h} px, larger than looming takes ({MAX_SIDE_PX} px a side): resize the "
+                f"input first, e.g. ffmpeg -i IN -vf scale=1280:-2 OUT")
+    return ""
+
 
 @dataclass(frozen=True)
 class Frame:

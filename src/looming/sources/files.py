@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import logging
+import os
 import re
 import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import cv2
-import numpy as np
+# An image header may claim any size, and OpenCV allocates what it says: cap it well above the
+# largest frame looming takes (read when the first image is decoded; a user's setting wins).
+os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(8192 * 8192))
 
-from looming.errors import SourceError
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from looming.errors import SourceError, cause
 from looming.sources.base import Frame, Source
 
 log = logging.getLogger(__name__)
@@ -44,11 +49,13 @@ class VideoFileSource(Source):
             raise SourceError(f"video file not found: {self.path}")
         if not self.path.is_file():
             raise SourceError(f"not a video file: {self.path}")
+        check_readable(self.path, "video file")
         cap = cv2.VideoCapture(str(self.path))
         try:
             if not cap.isOpened():
                 raise SourceError(
-                    f"cannot open {self.path} as a video (not a format OpenCV/FFmpeg reads)"
+                    f"cannot open {self.path} as a video (not a format OpenCV/FFmpeg reads, or "
+                    "damaged)"
                 )
             fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
             self.fps = fps if fps > 0 else None
@@ -92,10 +99,14 @@ class ImageFolderSource(Source):
         self.name = self.path.name
         if not self.path.is_dir():
             raise SourceError(f"image folder not found: {self.path}")
-        self.files = sorted(
-            (p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()),
-            key=natural_key,
-        )
+        try:
+            self.files = sorted(
+                (p for p in self.path.iterdir()
+                 if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()),
+                key=natural_key,
+            )
+        except OSError as exc:
+            raise SourceError(f"cannot read the image folder {self.path}: {cause(exc)}") from None
         if not self.files:
             raise SourceError(
                 f"{self.path} holds no images ({', '.join(s[1:] for s in IMAGE_SUFFIXES[:6])}, ...)"
@@ -107,16 +118,58 @@ class ImageFolderSource(Source):
         for index, path in enumerate(self.files):
             image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
             if image is not None:
-                image = _to_uint8_bgr_or_grey(image)
+                image = to_uint8_bgr_or_grey(image)
+            if image is None:
+                self.why_unreadable = _why_unreadable(path)
+                log.warning("%s cannot be read: %s", path, self.why_unreadable)
             yield Frame(image, index / self.fps, index)
 
 
-def _to_uint8_bgr_or_grey(image: np.ndarray) -> np.ndarray:
-    if image.dtype != np.uint8:
-        image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
-    if image.ndim == 3 and image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
-    return image
+def _why_unreadable(path: Path) -> str:
+    try:
+        with path.open("rb") as f:
+            empty = not f.read(1)
+    except OSError as exc:
+        return f"{path.name}: {cause(exc)}"
+    return f"{path.name}: {'empty' if empty else 'not an image OpenCV reads, or damaged'}"
+
+
+def check_readable(path: Path, what: str) -> None:
+    """Raise :class:`SourceError` naming the cause when ``path`` cannot be read (permission)
+    or is empty."""
+    try:
+        with path.open("rb") as f:
+            empty = not f.read(1)
+    except OSError as exc:
+        raise SourceError(f"cannot read the {what} {path}: {cause(exc)}") from None
+    if empty:
+        raise SourceError(f"the {what} {path} is empty (0 bytes)")
+
+
+def to_uint8_bgr_or_grey(image: np.ndarray) -> np.ndarray | None:
+    """An image as read with ``IMREAD_UNCHANGED`` as BGR or grey ``uint8``: 16 bits keep their
+    high byte (the same scene at 8 and 16 bits gives the same frame; no stretch by the frame's
+    own maximum), floats are taken as 0..1; alpha is dropped. ``None`` for a shape that is no
+    image (no pixels, 2 channels)."""
+    if image.size == 0:
+        return None
+    if image.dtype == np.uint16:
+        image = (image >> 8).astype(np.uint8)
+    elif image.dtype == np.int16:
+        image = (np.clip(image, 0, None) >> 7).astype(np.uint8)
+    elif image.dtype in (np.float32, np.float64):
+        image = np.clip(np.nan_to_num(image, nan=0.0) * 255.0, 0, 255).astype(np.uint8)
+    elif image.dtype != np.uint8:
+        image = cv2.convertScaleAbs(image)
+    if image.ndim == 3:
+        channels = image.shape[2]
+        if channels == 1:
+            image = image[:, :, 0]
+        elif channels == 4:
+            image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+        elif channels != 3:
+            return None
+    return np.ascontiguousarray(image)
 
 
 class CameraSource(Source):
