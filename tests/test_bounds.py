@@ -109,10 +109,10 @@ noise_std = 2.0
 
 
 @pytest.mark.parametrize("changes,message", [
-    ({"width": 100000}, "camera.width (line 11): must be an integer in [16, 4096] px, got 100000"),
-    ({"width": 320.5}, "camera.width (line 11): must be an integer in [16, 4096] px, got 320.5"),
-    ({"hfov": 200.0}, "camera.hfov_deg (line 13): must be a number in [10, 170] deg, got 200.0"),
-    ({"hfov": "nan"}, "camera.hfov_deg (line 13): must be a number in [10, 170] deg, got nan"),
+    ({"width": 100000}, "camera.width (line 11): must be an integer in [32, 1920] px, got 100000"),
+    ({"width": 320.5}, "camera.width (line 11): must be an integer in [32, 1920] px, got 320.5"),
+    ({"hfov": 200.0}, "camera.hfov_deg (line 13): must be a number in [10, 150] deg, got 200.0"),
+    ({"hfov": "nan"}, "camera.hfov_deg (line 13): must be a number in [10, 150] deg, got nan"),
     ({"start": "[0.0, 0.0, -10.0]"}, "drone.start (line 5): must be a list of 3 numbers in "
                                      "[-1000, 1000] x [-1000, 1000] x [0, 100] m"),
     ({"start": "[0.0, 0.0]"}, "drone.start (line 5): must be a list of 3 numbers"),
@@ -141,7 +141,7 @@ def test_scenario_overrides_are_checked_too():
 
     sc = load("single-tree")
     assert sc.with_overrides(camera={"width": 160}).camera.width == 160
-    with pytest.raises(ScenarioError, match=r"camera.width.*must be an integer in \[16, 4096\]"):
+    with pytest.raises(ScenarioError, match=r"camera.width.*must be an integer in \[32, 1920\]"):
         sc.with_overrides(camera={"width": 0})
     with pytest.raises(ScenarioError, match="unknown scenario table 'camra'"):
         sc.with_overrides(camra={"width": 160})
@@ -180,7 +180,7 @@ def test_a_config_with_a_byte_order_mark_loads(tmp_path):
     (["eval", "foreground", "x", "--limit", "0"], "argument --limit: must be an integer in "
                                                   "[1, 10000000], got 0"),
     (["eval", "collision", "x", "--fps", "inf"], "argument --fps: must be a number in "
-                                                 "[0.1, 1000] Hz, got inf"),
+                                                 "[0.1, 1000] fps, got inf"),
     (["bench", "--size", "100000x10"], "--size must be WIDTHxHEIGHT with each side in "
                                        "[16, 4096] px"),
     (["bench", "--threads", "0"], "argument --threads: must be an integer in [1, 256], got 0"),

@@ -5,6 +5,7 @@ exception. The default run keeps a small budget; ``LOOMING_HYPOTHESIS_EXAMPLES=N
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -49,10 +50,8 @@ def _valid_config(cfg: Config) -> None:
 def test_any_bytes_as_a_config_file(tmp_path_factory, data):
     path = tmp_path_factory.mktemp("cfg") / "c.toml"
     path.write_bytes(data)
-    try:
+    with contextlib.suppress(LoomingError):
         _valid_config(load_toml(path))
-    except LoomingError:
-        pass
 
 
 @budget
@@ -63,10 +62,8 @@ def test_any_values_for_real_keys(tmp_path_factory, picks):
     for dotted, value in picks.items():
         section, key = dotted.split(".")
         data.setdefault(section, {})[key] = value
-    try:
+    with contextlib.suppress(LoomingError):
         _valid_config(from_dict(data))
-    except LoomingError:
-        pass
     # the same through a TOML file (tomli_w writes NaN and inf as TOML's nan and inf)
     try:
         text = tomli_w.dumps(data)
@@ -74,10 +71,8 @@ def test_any_values_for_real_keys(tmp_path_factory, picks):
         return
     path = tmp_path_factory.mktemp("cfg") / "c.toml"
     path.write_text(text, encoding="utf-8")
-    try:
+    with contextlib.suppress(LoomingError):
         _valid_config(load_toml(path))
-    except LoomingError:
-        pass
 
 
 @budget
@@ -119,8 +114,8 @@ TABLE_KEYS = [("drone", k) for k in ("start", "yaw_deg", "speed_mps", "radius_m"
 
 def _check_scenario(sc: Scenario) -> None:
     """A scenario that parsed can be flown: sizes and counts the simulator can honour."""
-    assert 16 <= sc.camera.width <= 4096 and 16 <= sc.camera.height <= 4096
-    assert 0 < sc.camera.hfov_deg < 180 and 0 < sc.camera.fps <= 240
+    assert 32 <= sc.camera.width <= 1920 and 24 <= sc.camera.height <= 1080
+    assert 10 <= sc.camera.hfov_deg <= 150 and 1 <= sc.camera.fps <= 120
     assert sc.drone.start[2] >= 0 and sc.drone.goal_x_m > sc.drone.start[0]
     assert len(sc.obstacles) <= 200 and sc.scene.backdrop_trees <= 200
     for v in (sc.drone.speed_mps, sc.drone.max_time_s, sc.drone.physics_hz):
@@ -145,16 +140,12 @@ def test_any_values_in_a_scenario(changes):
         text = tomli_w.dumps(data)
     except (TypeError, ValueError):
         return
-    try:
+    with contextlib.suppress(LoomingError):
         _check_scenario(parse(text, "p.toml"))
-    except LoomingError:
-        pass
 
 
 @budget
 @given(st.text(max_size=300))
 def test_any_text_as_a_scenario(text):
-    try:
+    with contextlib.suppress(LoomingError):
         _check_scenario(parse(text, "p.toml"))
-    except LoomingError:
-        pass

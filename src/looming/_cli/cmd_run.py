@@ -20,6 +20,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    metavar="N", help="stop after N frames")
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
+    p.add_argument("--fps", type=number(0.1, 1000.0, unit="fps"), default=None, metavar="F",
+                   help="frame rate of an image folder (default 30): image N is at "
+                   "(N - first N) / F s, as in `looming eval collision --fps`")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -33,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg, mode = config_from_args(args)
     pipeline = Pipeline(cfg, mode)
-    source = open_source(args.source, topic=args.topic)
+    source = open_source(args.source, topic=args.topic, fps=args.fps)
     total = source.length
     if args.max_frames is not None and total is not None:
         total = min(total, args.max_frames)
