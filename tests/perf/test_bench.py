@@ -98,7 +98,11 @@ def test_frames_are_decoded_and_resized_before_timing(tmp_path):
     (["--input", "synthetic", "--passes", "0"], "--passes"),
 ], ids=["missing-input", "zero-frames", "live-and-memory", "zero-passes"])
 def test_bad_arguments_give_one_sentence_and_exit_2(args, message, capsys):
-    assert main(["bench", "--no-progress", *args]) == 2
+    try:
+        code = main(["bench", "--no-progress", *args])
+    except SystemExit as exc:  # refused by argparse (the option's range)
+        code = exc.code
+    assert code == 2
     assert message in capsys.readouterr().err
 
 
