@@ -179,7 +179,7 @@ def test_missing_and_corrupt_bags(tmp_path):
         open_source(str(tmp_path / "nothing.bag"))
     junk = tmp_path / "junk.bag"
     junk.write_bytes(b"not a bag at all")
-    with pytest.raises(SourceError, match="cannot read .*junk.bag as a ROS bag"):
+    with pytest.raises(SourceError, match="junk.bag is not a ROS 1 bag"):
         open_source(str(junk))
 
 
