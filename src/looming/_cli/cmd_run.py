@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from looming._cli.common import add_config_options, config_from_args, kept, number
+from looming._cli.record_options import add_record_options, finish_recording, start_recording
 
 ORDER = 10
 HELP = "run the obstacle detector on a video file, image folder, camera (cam:N) or ROS bag"
@@ -24,6 +25,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="frame rate of an image folder (default 30): image N is at "
                    "(N - first N) / F s, as in `looming eval collision --fps`")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_record_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,9 +49,25 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
         bar.set_postfix_str(result.control.command.value, refresh=False)
 
+    observer = None
+    try:
+        # a file waits for the recorders (every frame is kept); a camera does not
+        recording = start_recording(args, lossless=not source.live)
+    except BaseException:
+        source.close()
+        raise
+    if recording is not None:
+        from looming.record import FrameRecord
+
+        centre_width = cfg.decision.centre_width
+
+        def observer(frame, result, record) -> None:  # type: ignore[no-untyped-def]
+            recording.submit(FrameRecord(frame.image.copy(), result, risk=record.get("risk"),
+                                         centre_width=centre_width))
+
     try:
         summary = runner.run(pipeline, source, args.out, video=not args.no_video,
-                             max_frames=args.max_frames, on_frame=tick)
+                             max_frames=args.max_frames, on_frame=tick, observer=observer)
     except Stopped as exc:
         bar.close()
         print(f"looming: stopped by {exc.signame}; {kept(args.out, runner.RUN_OUTPUTS)}",
@@ -57,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         return exc.exit_code
     finally:
         bar.close()
+        finish_recording(recording, args.out)
     print(f"{summary['processed']} frames ({summary['skipped_frames']} skipped), "
           f"{summary['fps']} fps median; commands {summary['commands']}")
     fa = summary["first_approaching"]

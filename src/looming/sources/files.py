@@ -276,9 +276,10 @@ class LatestFrame:
 def open_source(spec: str, **kwargs: object) -> Source:
     """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
     stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
-    bag / MCAP file (``topic=`` keyword), or ``synthetic`` (a textured object coming at the
-    camera, made in code). ``fps=`` sets an image folder's frame rate (default 30); it is
-    refused for the others, which carry their own times."""
+    bag / MCAP file or a Foxglove MCAP recording such as ``looming run --record`` writes
+    (``topic=`` keyword), or ``synthetic`` (a textured object coming at the camera, made in
+    code). ``fps=`` sets an image folder's frame rate (default 30); it is refused for the others,
+    which carry their own times."""
     path = Path(spec)
     fps = kwargs.get("fps")
     if fps is not None and not (path.is_dir() and not _is_ros2_bag_dir(path)):
@@ -296,6 +297,12 @@ def open_source(spec: str, **kwargs: object) -> Source:
         return CameraSource(spec)  # a network stream (a drone's video), read by FFmpeg, live
     if path.is_dir() and not _is_ros2_bag_dir(path):
         return ImageFolderSource(path, fps=float(fps) if fps is not None else 30.0)  # type: ignore[arg-type]
+    if path.suffix.lower() == ".mcap" and path.is_file():
+        from looming.sources.mcap import ROS_PROFILES, McapImageSource, mcap_profile
+
+        profile = mcap_profile(path)  # None: no mcap reader; the bag source says what it reads
+        if profile is not None and profile not in ROS_PROFILES:
+            return McapImageSource(path, topic=kwargs.get("topic"))  # type: ignore[arg-type]
     if path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir() and _is_ros2_bag_dir(path)):
         from looming.sources.bag import BagSource  # optional: rosbags
 
