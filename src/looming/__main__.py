@@ -1,5 +1,5 @@
 import sys
 
-from looming._cli.main import main
+from looming._cli import main
 
 sys.exit(main())

@@ -7,7 +7,10 @@ exception is a bug and keeps its traceback.
 from __future__ import annotations
 
 import errno
-from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 #: ``errno`` -> the cause in words.
 _CAUSES = {
@@ -110,6 +113,8 @@ def read_user_text(path: str | Path, what: str) -> str:
     """The UTF-8 text of a file the user named (``what``: ``configuration file``), a UTF-8
     byte-order mark dropped; one sentence naming the cause when it cannot be read: missing,
     permission, a folder, too large, binary, another encoding."""
+    from pathlib import Path
+
     p = Path(path)
     try:
         size = p.stat().st_size

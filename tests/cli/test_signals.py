@@ -97,18 +97,22 @@ def test_run_stopped_mid_way_keeps_valid_outputs(long_folder, tmp_path, signame)
 
 
 def test_stop_while_loading_is_one_line(tmp_path):
-    """Ctrl-C before the first frame (imports, opening the source) is no traceback."""
+    """Ctrl-C while the program loads (here: as soon as OpenCV is mapped, before the source
+    opens) is one line and status 130, no traceback. (A signal within the interpreter's own
+    start-up, before any looming code runs, is Python's to report.)"""
+    maps = Path("/proc/self/maps")
+    if not maps.exists():
+        pytest.skip("needs /proc to see the program load")
     proc = start(["run", "synthetic", "--out", str(tmp_path / "o"), "--no-progress"])
     try:
-        time.sleep(0.4)
+        wait_for(proc, lambda: "cv2" in Path(f"/proc/{proc.pid}/maps").read_text(), 60.0)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert "Traceback" not in err
-    assert proc.returncode in (0, 130), err  # 0 if it had already finished
-    if proc.returncode == 130:
-        assert err.strip().splitlines()[-1].startswith("looming: stopped by SIGINT")
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1].startswith("looming: stopped by SIGINT")
 
 
 def test_a_second_signal_does_not_break_the_outputs(long_folder, tmp_path):

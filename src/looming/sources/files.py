@@ -280,6 +280,13 @@ def open_source(spec: str, **kwargs: object) -> Source:
     (``topic=`` keyword), or ``synthetic`` (a textured object coming at the camera, made in
     code). ``fps=`` sets an image folder's frame rate (default 30); it is refused for the others,
     which carry their own times."""
+    try:
+        return _open(spec, **kwargs)
+    except OSError as exc:  # a stat on the way (a folder on the path that cannot be entered)
+        raise SourceError(f"cannot open {spec}: {cause(exc)}") from None
+
+
+def _open(spec: str, **kwargs: object) -> Source:
     path = Path(spec)
     fps = kwargs.get("fps")
     if fps is not None and not (path.is_dir() and not _is_ros2_bag_dir(path)):
@@ -313,4 +320,7 @@ def open_source(spec: str, **kwargs: object) -> Source:
 
 
 def _is_ros2_bag_dir(path: Path) -> bool:
-    return (path / "metadata.yaml").exists()
+    try:
+        return (path / "metadata.yaml").exists()
+    except OSError:  # a folder that cannot be read: ImageFolderSource names the cause
+        return False
