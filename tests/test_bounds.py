@@ -181,7 +181,7 @@ def test_a_config_with_a_byte_order_mark_loads(tmp_path):
                                                   "[1, 10000000], got 0"),
     (["eval", "collision", "x", "--fps", "inf"], "argument --fps: must be a number in "
                                                  "[0.1, 1000] fps, got inf"),
-    (["bench", "--size", "100000x10"], "--size must be WIDTHxHEIGHT with each side in "
+    (["bench", "--size", "100000x10"], "argument --size: must be WIDTHxHEIGHT with each side in "
                                        "[16, 4096] px"),
     (["bench", "--threads", "0"], "argument --threads: must be an integer in [1, 256], got 0"),
 ])

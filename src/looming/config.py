@@ -644,6 +644,8 @@ def load_toml(path: str | Path, base: Config | None = None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{p} is not valid TOML: arrays or tables nested too deeply") from None
     try:
         return from_dict(data, base)
     except ConfigError as exc:
@@ -665,6 +667,8 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+    except RecursionError:
+        raise ConfigError(f"--set {dotted}: the value is nested too deeply") from None
     return stage, key, value
 
 

@@ -113,17 +113,22 @@ def read_user_text(path: str | Path, what: str) -> str:
     """The UTF-8 text of a file the user named (``what``: ``configuration file``), a UTF-8
     byte-order mark dropped; one sentence naming the cause when it cannot be read: missing,
     permission, a folder, too large, binary, another encoding."""
+    import stat
     from pathlib import Path
 
     p = Path(path)
     try:
-        size = p.stat().st_size
-        if p.is_dir():
+        mode = p.stat().st_mode
+        if stat.S_ISDIR(mode):
             raise ConfigError(f"the {what} {p} is a folder, not a file")
-        if size > MAX_TEXT_BYTES:
-            raise ConfigError(f"the {what} {p} is {size / 2**20:.0f} MB: not a {what} "
-                              f"(at most {MAX_TEXT_BYTES >> 20} MB)")
-        data = p.read_bytes()
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"the {what} {p} is not a regular file (a device, a pipe or a "
+                              "socket)")
+        with p.open("rb") as f:
+            data = f.read(MAX_TEXT_BYTES + 1)
+        if len(data) > MAX_TEXT_BYTES:
+            raise ConfigError(f"the {what} {p} is larger than {MAX_TEXT_BYTES >> 20} MB: not a "
+                              f"{what}")
     except FileNotFoundError:
         raise ConfigError(f"{what} not found: {p}") from None
     except OSError as exc:

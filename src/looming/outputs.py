@@ -34,30 +34,39 @@ def output_error(path: str | Path, exc: OSError, what: str = "write") -> OutputE
     return OutputError(f"cannot {what} {path}: {cause(exc)}")
 
 
-def prepare_dir(path: str | Path, outputs: Iterable[str] = ()) -> Path:
+def prepare_dir(path: str | Path, outputs: Iterable[str] = (),
+                keep: Iterable[str | Path | None] = ()) -> Path:
     """The output folder ``path``, created if needed and checked writable, with the files
-    ``outputs`` (names or glob patterns, e.g. ``run_*.mp4``) of an earlier run removed."""
+    ``outputs`` (names or glob patterns, e.g. ``run_*.mp4``) of an earlier run removed; an
+    output that is one of the files ``keep`` (the input) is refused, never removed."""
     text = str(path)
     if not text.strip():
         raise OutputError("the output folder is empty (''): give a folder name, e.g. --out out")
     out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"the output folder {out} is a file: give a folder")
     try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"the output folder {out} is a file: give a folder")
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise output_error(out, exc, "create the output folder") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write into the output folder {out}: permission denied")
-    for pattern in outputs:
-        for old in out.glob(pattern):
-            try:
-                if old.is_dir() and not old.is_symlink():
-                    shutil.rmtree(old)
-                else:
-                    old.unlink()
-            except OSError as exc:
-                raise output_error(old, exc, "replace the earlier output") from None
+    inputs = [Path(k) for k in keep if k is not None]
+    old_outputs = [old for pattern in outputs for old in out.glob(pattern)]
+    for old in old_outputs:  # all checked before any is removed
+        for k in inputs:
+            with contextlib.suppress(OSError):
+                if k.exists() and old.samefile(k):
+                    raise OutputError(f"{k} is the input and would be replaced by an output in "
+                                      f"{out}: give another --out")
+    for old in old_outputs:
+        try:
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old)
+            else:
+                old.unlink()
+        except OSError as exc:
+            raise output_error(old, exc, "replace the earlier output") from None
     return out
 
 

@@ -184,7 +184,7 @@ def run(pipeline: Pipeline, source: Source, out_dir: str | Path, video: bool = T
     from looming.control.clock import ContactClock
     from looming.viz.overlay import draw
 
-    out = prepare_dir(out_dir, RUN_OUTPUTS)
+    out = prepare_dir(out_dir, RUN_OUTPUTS, keep=[getattr(source, "path", None)])
     stats = RunStats(source=source.name, mode=pipeline.mode.value)
     summary_file = ReservedJson(out / "summary.json", {"ended": "running", **stats.to_json()})
     guard = DiskGuard(out)

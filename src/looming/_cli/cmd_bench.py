@@ -27,7 +27,7 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"--size expects WIDTHxHEIGHT, got '{text}'") from None
     if not (MIN_SIDE_PX <= w <= MAX_SIDE_PX and MIN_SIDE_PX <= h <= MAX_SIDE_PX):
         raise argparse.ArgumentTypeError(
-            f"--size must be WIDTHxHEIGHT with each side in [{MIN_SIDE_PX}, {MAX_SIDE_PX}] px, "
+            f"must be WIDTHxHEIGHT with each side in [{MIN_SIDE_PX}, {MAX_SIDE_PX}] px, "
             f"got '{text}'")
     return w, h
 

@@ -50,7 +50,10 @@ def _why(path: Path) -> str:
 
 def read_grey(path: Path) -> np.ndarray:
     """``(H, W) uint8`` grey image, or :class:`DatasetError` when it cannot be decoded."""
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    except cv2.error:  # a header claiming a size OpenCV refuses to allocate
+        img = None
     if img is None:
         raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img
@@ -58,7 +61,10 @@ def read_grey(path: Path) -> np.ndarray:
 
 def read_bgr(path: Path) -> np.ndarray:
     """``(H, W, 3) uint8`` BGR image, or :class:`DatasetError` when it cannot be decoded."""
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    except cv2.error:
+        img = None
     if img is None:
         raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img

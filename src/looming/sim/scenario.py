@@ -409,6 +409,9 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not valid TOML: arrays or tables nested too "
+                            "deeply") from None
     lines = _Lines(text)
     for key in data:
         if key not in _TOP_KEYS:

@@ -321,7 +321,10 @@ NAMES = tuple(_BUILDERS)
 def get(name: str, seed: int = 0) -> np.ndarray:
     """The texture ``name`` (``(H, W, 3) uint8`` BGR), varied by ``seed``; cached."""
     if name.lower().endswith((".png", ".jpg", ".jpeg")):
-        img = cv2.imread(name, cv2.IMREAD_COLOR)
+        try:
+            img = cv2.imread(name, cv2.IMREAD_COLOR)
+        except cv2.error:  # a header claiming a size OpenCV refuses to allocate
+            img = None
         if img is None:
             raise ScenarioError(f"texture file {name} cannot be read")
         return img

@@ -132,7 +132,10 @@ class ImageFolderSource(Source):
 
     def frames(self) -> Iterator[Frame]:
         for index, path in enumerate(self.files):
-            image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            try:
+                image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            except cv2.error:  # a header claiming a size OpenCV refuses to allocate
+                image = None
             if image is not None:
                 image = to_uint8_bgr_or_grey(image)
             if image is None:
