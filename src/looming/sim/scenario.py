@@ -24,6 +24,7 @@ import numpy as np
 
 from looming.bounds import check_field, param
 from looming.errors import ConfigError, LoomingError, read_user_text
+from looming.sim.faults import FAULT_KINDS, FaultSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -199,6 +200,7 @@ class Scenario:
     scene: SceneSpec = field(default_factory=SceneSpec)
     randomize: RandomizeSpec = field(default_factory=RandomizeSpec)
     source: str = ""
+    faults: tuple[FaultSpec, ...] = ()
 
     def with_overrides(self, **tables: dict[str, Any]) -> Scenario:
         """A copy with some keys of ``drone``, ``camera``, ``scene`` or ``randomize`` replaced."""
@@ -214,7 +216,7 @@ class Scenario:
         return out
 
 
-_SPECS = (DroneSpec, CameraSpec, ObstacleSpec, SceneSpec, RandomizeSpec)
+_SPECS = (DroneSpec, CameraSpec, ObstacleSpec, SceneSpec, RandomizeSpec, FaultSpec)
 
 
 @dataclass(frozen=True)
@@ -257,7 +259,8 @@ def randomize(scenario: Scenario, run: int, seed: int | None = None) -> RunSetup
 
 _TABLE_TYPES = {"drone": DroneSpec, "camera": CameraSpec, "scene": SceneSpec,
                 "randomize": RandomizeSpec}
-_TOP_KEYS = ("name", "description", "drone", "camera", "obstacles", "scene", "randomize")
+_TOP_KEYS = ("name", "description", "drone", "camera", "obstacles", "scene", "randomize",
+             "faults")
 _REQUIRED = {
     "drone": ("start", "speed_mps", "radius_m", "goal_x_m", "max_time_s"),
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
@@ -267,14 +270,15 @@ class _Lines:
 
     def __init__(self, text: str) -> None:
         self.rows: list[tuple[str, int, str]] = []  # (table path, line, key)
-        table, n_obstacles = "", 0
+        table = ""
+        counts: dict[str, int] = {}
         for i, raw in enumerate(text.splitlines(), 1):
             line = raw.split("#", 1)[0].strip()
             if line.startswith("[["):
                 name = line.strip("[] ")
-                if name == "obstacles":
-                    table = f"obstacles[{n_obstacles}]"
-                    n_obstacles += 1
+                if name in ("obstacles", "faults"):
+                    table = f"{name}[{counts.get(name, 0)}]"
+                    counts[name] = counts.get(name, 0) + 1
                 else:
                     table = name
                 self.rows.append((table, i, ""))
@@ -403,6 +407,39 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
     return ObstacleSpec(**values)
 
 
+_FAULT_KEYS = {"latency": ("latency_s",), "exposure": ("gain",)}
+
+
+def _fault(src: str, lines: _Lines, i: int, data: Any) -> FaultSpec:
+    table = f"faults[{i}]"
+    if not isinstance(data, dict):
+        raise _fail(src, lines, "", table, "must be a table")
+    kind = data.get("kind")
+    if kind not in FAULT_KINDS:
+        raise _fail(src, lines, table, "kind", f"must be one of {', '.join(FAULT_KINDS)}, "
+                    f"got {kind!r}")
+    if "start_s" not in data:
+        raise ScenarioError(f"{src}: [[faults]] #{i + 1} ({kind}){_where(lines, table, '')} is "
+                            "missing the required key 'start_s'")
+    if "duration_s" not in data and "rate" not in data:
+        raise ScenarioError(f"{src}: [[faults]] #{i + 1} ({kind}){_where(lines, table, '')} "
+                            "needs a duration_s or a rate")
+    allowed = ["kind", "start_s", "duration_s", "rate", *_FAULT_KEYS.get(kind, ())]
+    values: dict[str, Any] = {"kind": kind}
+    for key, value in data.items():
+        if key == "kind":
+            continue
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed[1:], n=1, cutoff=0.7)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(allowed)}"
+            raise _fail(src, lines, table, key, f"is not a key of a {kind} fault{hint}")
+        values[key] = _convert(src, lines, table, key, value, _FAULT_FIELDS[key])
+    return FaultSpec(**values)
+
+
+_FAULT_FIELDS = {f.name: f for f in dataclasses.fields(FaultSpec)}
+
+
 def parse(text: str, source: str = "<scenario>") -> Scenario:
     """A :class:`Scenario` from TOML text; ``source`` names it in error messages."""
     try:
@@ -436,6 +473,10 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     obs = tuple(_obstacle(source, lines, i, ob) for i, ob in enumerate(obstacles))
     obs = tuple(dataclasses.replace(o, name=o.name or f"{o.kind} {i + 1}")
                 for i, o in enumerate(obs))
+    faults = data.get("faults", [])
+    if not isinstance(faults, list):
+        raise _fail(source, lines, "", "faults", "must be an array of tables [[faults]]")
+    fault_specs = tuple(_fault(source, lines, i, f) for i, f in enumerate(faults))
     for table, key in (("randomize", "start_y_m"), ("randomize", "start_x_m"),
                        ("scene", "backdrop_radius_m")):
         lo, hi = getattr(tables[table], key)
@@ -452,7 +493,7 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
         raise _fail(source, lines, "camera", "vibration_hz",
                     "must be more than 0 when camera.vibration_deg is set")
     return Scenario(name=data["name"], description=data["description"], obstacles=obs,
-                    source=source, **tables)
+                    source=source, faults=fault_specs, **tables)
 
 
 def builtin_names() -> list[str]:
