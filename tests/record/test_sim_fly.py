@@ -17,7 +17,7 @@ pytest.importorskip("foxglove")
 def _messages(path, topic):
     with open(path, "rb") as f:
         reader = mcap_reader.make_reader(f, decoder_factories=[mcap_decoder.DecoderFactory()])
-        if topic.startswith("/looming"):
+        if topic.startswith(("/looming", "/vehicle")):
             return [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[topic])]
         return [d for _, _, _, d in reader.iter_decoded_messages(topics=[topic],
                                                                   log_time_order=True)]
@@ -41,7 +41,11 @@ def test_a_sim_recording_holds_the_world_the_pose_and_the_path(tmp_path, short_s
     frames = _messages(rec, "/looming/frame")
     tfs = _messages(rec, "/tf")
     drones = _messages(rec, "/sim/drone")
-    assert len(frames) == len(tfs) == len(drones) == run["frames"] > 10
+    health = _messages(rec, "/looming/failsafe")
+    sent = _messages(rec, "/looming/frame")
+    assert len(frames) == len(tfs) == len(drones) == len(health) == len(sent) > 10
+    assert len(frames) <= run["frames"]  # delivered frames; the repeated ones are not processed
+    assert health[0]["health"] == "ok" and all("sent" in f for f in frames)
     xs = [tf.transforms[0].translation.x for tf in tfs]
     assert tfs[0].transforms[0].parent_frame_id == "world"
     assert tfs[0].transforms[0].child_frame_id == "drone"

@@ -55,24 +55,19 @@ def _scene(sc: Any, k: int, seed: int | None) -> Any:
     return Scene(tuple(objects), sc.drone.goal_x_m, sc.name)
 
 
-def _recording_hooks(bg: Any, writer: Any, centre_width: float) -> tuple[Any, Any]:
-    """``(on_frame, on_pose)`` for :func:`looming.sim.runner.fly`: each processed frame goes to
-    the recorders with the drone's true pose, and to the video writer."""
-    from looming.record import FrameRecord, Pose
+def _recording_hooks(bg: Any, centre_width: float) -> tuple[Any, Any]:
+    """``(on_pose, observer)`` for :func:`looming.sim.runner.fly`: each processed frame goes to
+    the recorders with what was sent after it and the drone's true pose then."""
+    from looming.record import Pose
+    from looming.record.observer import RecordingObserver
 
     state: dict[str, Any] = {}
 
     def on_pose(st: Any) -> None:
         state["pose"] = Pose(st.x, st.y, st.z, st.yaw, st.pitch, st.roll)
 
-    def on_frame(image: Any, result: Any) -> None:
-        if writer is not None:
-            writer(image, result)
-        if result is not None:
-            bg.submit(FrameRecord(image.copy(), result, pose=state.get("pose"),
-                                  centre_width=centre_width))
-
-    return on_frame, on_pose
+    return on_pose, RecordingObserver(bg, pose=lambda _t: state.get("pose"),
+                                      centre_width=centre_width)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -110,13 +105,13 @@ def run(args: argparse.Namespace) -> int:
                                         config=cfg, mode=mode.value, scenario=sc.name,
                                         run=str(k))
             try:
-                on_frame, on_pose = writer, None
+                on_pose, observers = None, []
                 if recording is not None:
                     recording.scene(_scene(sc, k, args.seed))
-                    on_frame, on_pose = _recording_hooks(recording, writer,
-                                                         cfg.decision.centre_width)
-                res = runner.fly(sc, k, args.seed, mode, cfg, on_frame=on_frame,
-                                 on_pose=on_pose)
+                    on_pose, observer = _recording_hooks(recording, cfg.decision.centre_width)
+                    observers.append(observer)
+                res = runner.fly(sc, k, args.seed, mode, cfg, on_frame=writer, on_pose=on_pose,
+                                 observers=observers)
             finally:
                 if writer is not None:
                     writer.close()

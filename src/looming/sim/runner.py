@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,7 +94,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
         script: Script | None = None,
         on_frame: Callable[[np.ndarray, FrameResult | None], None] | None = None,
         duration_s: float | None = None,
-        on_pose: Callable[[DroneState], None] | None = None) -> RunResult:
+        on_pose: Callable[[DroneState], None] | None = None,
+        observers: Sequence[Callable[[Any], None]] = ()) -> RunResult:
     """Fly run ``run_index`` of ``scenario`` (randomised by ``seed``) through the flight loop
     (:class:`~looming.flight.loop.FlightLoop`, its fail-safe included) in simulated time.
 
@@ -114,6 +115,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             ``None`` when the frame was not processed).
         duration_s: the loop lands after this long, like ``looming fly --duration``.
         on_pose: called with the drone's true state just before each ``on_frame`` (recorders).
+        observers: more output sinks of the flight loop (recorders), after ``on_pose`` and
+            ``on_frame``: each gets every ``FrameEvent`` (what was sent, the fail-safe).
     """
     from looming.flight.loop import FlightLoop, FrameEvent
     from looming.perception.pipeline import Pipeline
@@ -169,7 +172,8 @@ def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,
             on_frame(event.frame.image, event.result)
 
     loop = FlightLoop(pipeline, camera, vehicle, cfg, None, clock=clock, takeoff=False,
-                      handle_signals=False, observers=[log_frame], duration_s=duration_s)
+                      handle_signals=False, observers=[log_frame, *observers],
+                      duration_s=duration_s)
     st = dyn.state
     path.append([0.0, round(st.x, 4), round(st.y, 4), round(st.yaw, 4)])
     try:
