@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, get_type_hints
 
 from looming.bounds import check_field, param, suggest
-from looming.errors import ConfigError
+from looming.errors import ConfigError, read_user_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -660,16 +660,13 @@ def load_toml(path: str | Path, base: Config | None = None) -> Config:
     p = Path(path)
     if not p.suffix and not p.exists() and (PRESETS_DIR / f"{p.name}.toml").exists():
         p = PRESETS_DIR / f"{p.name}.toml"
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"configuration file not found: {p}") from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read configuration file {p}: {exc.strerror}") from None
+    text = read_user_text(p, "configuration file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{p} is not valid TOML: arrays or tables nested too deeply") from None
     try:
         return from_dict(data, base)
     except ConfigError as exc:
@@ -691,6 +688,8 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+    except RecursionError:
+        raise ConfigError(f"--set {dotted}: the value is nested too deeply") from None
     return stage, key, value
 
 

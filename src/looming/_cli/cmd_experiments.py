@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import add_config_options, config_from_args, number
 
 ORDER = 21
 HELP = "fly the thesis's three experiments (and the new worlds) under the four modes and tabulate them"
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--runs", type=int, default=5, metavar="N", help="runs per cell (default 5)")
+    p.add_argument("--runs", type=number(1, 10000, integer=True), default=5, metavar="N", help="runs per cell (default 5)")
     p.add_argument("--out", default="out/experiments", metavar="DIR",
                    help="output folder (default out/experiments)")
-    p.add_argument("--seed", type=int, default=None, metavar="S",
+    p.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=None, metavar="S",
                    help="randomisation seed (default: each scenario's own)")
     p.add_argument("--suite", choices=("thesis", "worlds", "all", "faults"), default="thesis",
                    help="thesis: the three experiments (default); worlds: the worlds real "
@@ -26,7 +26,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    "--suite faults)")
     p.add_argument("--seeds", default=None, metavar="S,S",
                    help="fly --runs runs with each of these seeds ('d' = the scenario's own)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=number(1, 256, integer=True), default=None, metavar="N",
                    help="parallel processes (default: 2, or 1 on a single core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(p, mode=False)
@@ -35,23 +35,19 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from looming.bounds import parse_number
     from looming.config import Mode
-    from looming.errors import LoomingError
     from looming.sim.experiments import MODES, SUITES, markdown, run_experiments
 
-    if args.runs < 1:
-        raise LoomingError("--runs must be at least 1")
     cfg, _ = config_from_args(args)
     default = (Mode.PROPOSED,) if args.suite == "faults" else MODES
     modes = default if not args.modes else tuple(Mode.parse(m.strip())
                                                   for m in args.modes.split(","))
     seeds = None
     if args.seeds:
-        try:
-            seeds = tuple(None if s.strip() == "d" else int(s) for s in args.seeds.split(","))
-        except ValueError:
-            raise LoomingError(f"--seeds must be integers or 'd', comma-separated, got "
-                               f"{args.seeds!r}") from None
+        seeds = tuple(None if s.strip() == "d" else
+                      parse_number("--seeds", s, 0, 2**32 - 1, integer=True)
+                      for s in args.seeds.split(","))
     bar = tqdm(total=None, desc="experiments", unit="run", disable=args.no_progress)
 
     def progress(done: int, total: int) -> None:

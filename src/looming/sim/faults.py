@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from looming.bounds import param
+
 FAULT_KINDS = ("drop", "latency", "frozen", "black", "white", "exposure", "pipeline", "link")
 
 
@@ -37,22 +39,20 @@ class FaultSpec:
     """One fault (``[[faults]]``): active from ``start_s`` for ``duration_s`` (``0``: to the end),
     hitting a fraction ``rate`` of the frames (or physics steps) in that window."""
 
-    kind: str
-    start_s: float
-    duration_s: float = 0.0
-    rate: float = 1.0
-    latency_s: float = 0.5
-    gain: float = 3.0
+    kind: str = param("drop", "what fails", choices=FAULT_KINDS)
+    start_s: float = param(0.0, "when it starts, into the flight", unit="s", lo=0.0, hi=3600.0)
+    duration_s: float = param(0.0, "how long it lasts (0 = to the end of the flight)", unit="s",
+                              lo=0.0, hi=3600.0)
+    rate: float = param(1.0, "the fraction of frames (link: physics steps) it hits in its window",
+                        lo=0.001, hi=1.0)
+    latency_s: float = param(0.5, "latency: how late the frames arrive", unit="s", lo=0.001,
+                             hi=10.0)
+    gain: float = param(3.0, "exposure: the brightness factor", lo=0.05, hi=20.0)
 
     def window(self, t_s: float) -> bool:
         """``t_s`` lies in the fault's window."""
         return t_s >= self.start_s - 1e-9 and (
             self.duration_s <= 0 or t_s < self.start_s + self.duration_s - 1e-9)
-
-
-#: bounds of each fault key: (lowest, highest); ``duration_s`` 0 means "to the end".
-FAULT_BOUNDS = {"start_s": (0.0, 3600.0), "duration_s": (0.0, 3600.0), "rate": (0.0, 1.0),
-                "latency_s": (0.0, 10.0), "gain": (0.05, 20.0)}
 
 
 class Faults:
