@@ -21,7 +21,7 @@ import numpy as np
 from looming import Command, Pipeline
 from looming.config import Config, apply_overrides
 from looming.sources.files import VideoFileSource
-from looming.synthetic import ApproachScene
+from looming.sources.synthetic import ApproachScene
 
 BOTTLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "looming-bottle" / "approach_bottle_1.mp4"
 DEFAULT = [

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from looming._cli.main import main
-from looming.synthetic import ApproachScene, write_video
+from looming.sources.synthetic import ApproachScene, write_video
 from tests.conftest import data_path
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import pytest
 
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 SIGNALS = ["SIGINT", "SIGTERM", "SIGHUP"]
 EXIT = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}

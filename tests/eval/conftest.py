@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 ROOT = Path(__file__).resolve().parents[2]
 #: ../shared/data next to the project; LOOMING_DATA overrides it (e.g. from a git worktree).

@@ -5,7 +5,7 @@ import pytest
 from looming.config import ForegroundConfig
 from looming.errors import ConfigError
 from looming.perception.foreground import Foreground, filter_contours, roi_rect
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 
 def test_contour_filter_drops_small_blobs_and_fills_large_rings():

@@ -5,7 +5,7 @@ import pytest
 from looming.config import FeaturesConfig, TrackingConfig
 from looming.perception.features import Features
 from looming.perception.tracking import Tracking, match_gain
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 SHIFT = (2.0, 1.0)
 

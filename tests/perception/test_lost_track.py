@@ -37,7 +37,7 @@ def test_combine_takes_the_larger_threat_per_sector():
 def _scrambled_centre(n_frames, seed=0):
     """Frames of a still textured scene whose centre turns into fresh texture every frame from
     frame 5 on: what a near obstacle moving faster than LK follows looks like to the tracker."""
-    from looming.synthetic import texture
+    from looming.sources.synthetic import texture
 
     rng = np.random.default_rng(seed)
     bg = texture((120, 160), seed=seed)

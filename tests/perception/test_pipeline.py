@@ -3,7 +3,7 @@ import pytest
 
 from looming import Command, Config, Pipeline
 from looming.config import Mode
-from looming.synthetic import ApproachScene
+from looming.sources.synthetic import ApproachScene
 
 
 def _run(scene, mode="proposed", grey=False, config=None):

@@ -12,7 +12,7 @@ from looming.perception.proximity import (
     scales_of,
     similarity_fit,
 )
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 
 def _zoom(img, s, c):

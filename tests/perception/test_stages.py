@@ -11,7 +11,7 @@ from looming.config import Mode, ProximityConfig
 from looming.perception.base import FrameState, Stage
 from looming.perception.pipeline import STAGE_TYPES, STAGES
 from looming.perception.proximity import EXPANSION_STRATEGIES, Proximity, expansion_strategy
-from looming.synthetic import ApproachScene
+from looming.sources.synthetic import ApproachScene
 
 
 def _records(results):

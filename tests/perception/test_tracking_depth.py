@@ -5,7 +5,7 @@ from looming.config import DepthConfig, FeaturesConfig, TrackingConfig
 from looming.perception.depth import Depth
 from looming.perception.features import Features
 from looming.perception.tracking import Tracking
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 
 def _shift(img, dx, dy):

@@ -78,7 +78,7 @@ def test_memory_bench_reports_rss_at_the_start_and_the_end(capsys):
 
 
 def test_frames_are_decoded_and_resized_before_timing(tmp_path):
-    from looming.synthetic import ApproachScene, write_video
+    from looming.sources.synthetic import ApproachScene, write_video
 
     path = tmp_path / "clip.mp4"
     write_video(str(path), ApproachScene(n_frames=6))

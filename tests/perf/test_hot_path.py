@@ -11,7 +11,7 @@ from looming.config import FeaturesConfig, ForegroundConfig
 from looming.perception.features import Features, clear_discs
 from looming.perception.foreground import Foreground
 from looming.perception.proximity import match_scales, scales_of
-from looming.synthetic import ApproachScene, texture
+from looming.sources.synthetic import ApproachScene, texture
 
 
 def _frame(seed=0, shape=(180, 320)):

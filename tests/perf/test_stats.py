@@ -34,7 +34,7 @@ def test_an_empty_stream_has_no_percentile():
 
 def test_run_stats_timings_stay_bounded(tmp_path):
     from looming import Pipeline
-    from looming.synthetic import ApproachScene
+    from looming.sources.synthetic import ApproachScene
 
     stats = RunStats()
     pipe = Pipeline()

@@ -15,7 +15,7 @@ from looming.sources.files import (
     natural_key,
     open_source,
 )
-from looming.synthetic import ApproachScene, write_video
+from looming.sources.synthetic import ApproachScene, write_video
 
 
 def test_natural_order_puts_frame_2_before_frame_10():

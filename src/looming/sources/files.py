@@ -232,7 +232,7 @@ def open_source(spec: str, **kwargs: object) -> Source:
         raise SourceError(f"--fps sets the frame rate of an image folder; {spec} is not one "
                           "(a video, camera or bag carries its own times)")
     if spec == "synthetic" or spec.startswith("synthetic:"):
-        from looming.synthetic import ApproachScene, SyntheticSource
+        from looming.sources.synthetic import ApproachScene, SyntheticSource
 
         return SyntheticSource(ApproachScene(width=640, height=360, focal_px=320.0, z0_m=5.0,
                                              n_frames=60))
