@@ -17,8 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from looming.ros.image import encode_image
 from looming.sources.base import Frame
+from looming.sources.ros_image import encode_image
 
 from .rosutil import MODE, ROS_DOMAIN_ID, ros2_env
 

@@ -10,7 +10,7 @@ from looming.config import Config
 from looming.errors import SourceError
 from looming.ros.ardrone import ArdroneScale
 from looming.ros.core import AvoidanceCore, CommandLoop
-from looming.ros.image import decode_image, encode_image
+from looming.sources.ros_image import decode_image, encode_image
 from looming.types import Velocity
 
 

@@ -1,7 +1,7 @@
-"""ROS 1 and ROS 2 nodes, and ROS image conversion.
+"""ROS 1 and ROS 2 nodes (ROS image conversion is :mod:`looming.sources.ros_image`).
 
-Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.image` and
-:mod:`looming.ros.core` are middleware-free (the bag source uses them too), and
+Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.core` is
+middleware-free, and
 :mod:`looming.ros.ros2_node` / :mod:`looming.ros.ros1_node` import their middleware when a node is
 made. ROS 2 and ROS 1 cannot share one Python environment (their message packages have the same
 names): see ``docs/ros.md``.

@@ -27,7 +27,7 @@ from looming.config import Config, Mode, Ros1Config
 from looming.errors import LoomingError
 from looming.ros.ardrone import ArdroneScale
 from looming.ros.core import AvoidanceCore, CommandLoop
-from looming.ros.image import decode_compressed, decode_image, stamp_to_s
+from looming.sources.ros_image import decode_compressed, decode_image, stamp_to_s
 from looming.types import FrameResult, Velocity
 
 log = logging.getLogger(__name__)

@@ -2,7 +2,7 @@
 
 Reads ROS 1 ``.bag`` files, ROS 2 bag folders (``metadata.yaml`` with sqlite3 or mcap storage), and
 bare ``.mcap`` / ``.db3`` files. Image topics are ``sensor_msgs/Image`` (``mono8``, ``bgr8``,
-``rgb8``, ``bgra8``, ``rgba8``, ``mono16``, 8-bit Bayer; see :mod:`looming.ros.image`) and
+``rgb8``, ``bgra8``, ``rgba8``, ``mono16``, 8-bit Bayer; see :mod:`looming.sources.ros_image`) and
 ``sensor_msgs/CompressedImage`` (decoded with ``cv2.imdecode``). Frames are BGR or grey ``uint8``.
 
 Time: ``Frame.t_s`` is seconds since the first image of the topic, from the messages' header
@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from looming.errors import SourceError, require
-from looming.ros.image import decode_compressed, decode_image
 from looming.sources.base import Frame, Source
+from looming.sources.ros_image import decode_compressed, decode_image
 
 log = logging.getLogger(__name__)
 
@@ -164,7 +164,7 @@ def write_bag(path: str | Path, frames: Iterator[Frame] | list[Frame], topic: st
     import cv2
     import numpy as np
 
-    from looming.ros.image import encode_image
+    from looming.sources.ros_image import encode_image
 
     if storage not in STORAGES:
         raise SourceError(f"unknown bag storage '{storage}': choose one of {', '.join(STORAGES)}")
