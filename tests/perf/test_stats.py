@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from looming.runner import RunStats
-from looming.stats import StreamingPercentiles
+from looming.stats import RunStats, StreamingPercentiles
 
 
 def test_percentiles_are_within_half_a_percent_of_the_exact_ones():

@@ -2,7 +2,7 @@
 
 Three threads:
 
-* the **frame thread** reads the source into a one-slot :class:`~looming.sources.files.LatestFrame`
+* the **frame thread** reads the source into a one-slot :class:`~looming.sources.mailbox.LatestFrame`
   (a slow pipeline drops frames, it never falls behind); a recorded file is played at its own
   frame rate, as a camera would deliver it;
 * the **main thread** takes the newest frame, runs the pipeline, and hands the decision to the
@@ -35,9 +35,9 @@ from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
 from looming.outputs import JsonlWriter, prepare_dir, write_json
 from looming.perception.pipeline import Pipeline
-from looming.runner import RunStats
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
+from looming.stats import RunStats
 from looming.types import Command, ControlOutput, FrameResult, Velocity
 from looming.vehicles.base import Vehicle
 

@@ -29,7 +29,7 @@ from looming.config import Config, Mode
 from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.perception.pipeline import Pipeline
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
 from looming.types import Command, ControlOutput, FrameResult, Velocity
 
 log = logging.getLogger(__name__)

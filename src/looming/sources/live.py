@@ -1,7 +1,7 @@
 """Live streams with latest-frame semantics.
 
 :class:`LiveSource` wraps any source in a capture thread that keeps only the newest frame
-(:class:`~looming.sources.files.LatestFrame`), so a slow consumer skips frames instead of building
+(:class:`~looming.sources.mailbox.LatestFrame`), so a slow consumer skips frames instead of building
 a backlog: the frame it gets is never older than one capture period plus its own processing time.
 :class:`PacedSource` releases frames at a fixed rate, like a camera (for benchmarks and tests).
 """
@@ -14,7 +14,7 @@ import time
 from collections.abc import Iterable, Iterator
 
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
 
 log = logging.getLogger(__name__)
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from looming.errors import require
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
 
 log = logging.getLogger(__name__)
 
