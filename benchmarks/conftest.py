@@ -9,7 +9,8 @@ from __future__ import annotations
 import cv2
 import pytest
 
-from looming import allocator, bench
+from looming import allocator
+from looming.eval import bench
 
 
 @pytest.fixture(autouse=True, scope="session")

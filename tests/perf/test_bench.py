@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from looming import bench
 from looming._cli.main import main
+from looming.eval import bench
 from looming.perception.pipeline import STAGES
 
 SMALL = ["--input", "synthetic", "--frames", "12", "--warmup", "2", "--no-progress"]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from looming import Config, Pipeline
-from looming.bench import bookkeeping, synthetic_input
 from looming.config import FeaturesConfig, ForegroundConfig
+from looming.eval.bench import bookkeeping, synthetic_input
 from looming.perception.features import Features, clear_discs
 from looming.perception.foreground import Foreground
 from looming.perception.proximity import match_scales, scales_of

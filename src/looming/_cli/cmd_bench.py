@@ -90,8 +90,8 @@ def _table(rows: list[dict[str, Any]]) -> str:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from looming import bench
     from looming.errors import LoomingError
+    from looming.eval import bench
 
     if args.frames is not None and args.frames < 1:
         raise LoomingError("--frames must be at least 1")
