@@ -47,3 +47,17 @@ def test_an_import_that_goes_up_breaks_the_contract(copy_of_the_source, module, 
     assert run.returncode != 0
     assert "BROKEN" in run.stdout
     assert module.replace("/", ".").removesuffix(".py") in run.stdout
+
+
+def test_every_package_and_module_of_looming_has_a_layer():
+    import re
+    tomllib = pytest.importorskip("tomllib")
+
+    contract = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    layers = contract["contracts"][0]["layers"]
+    named = {m.strip().strip("()") for layer in layers for m in re.split(r"[|:]", layer)}
+    here = ROOT / "src" / "looming"
+    found = {p.stem for p in here.glob("*.py")} | {p.name for p in here.iterdir()
+                                                    if (p / "__init__.py").exists()}
+    missing = found - named - {"__init__", "__main__"}
+    assert not missing, f"add these to a layer in pyproject.toml: {sorted(missing)}"
