@@ -8,7 +8,7 @@ import json
 import pytest
 
 from looming._cli.main import main
-from looming.synthetic import ApproachScene, write_video
+from looming.sources.synthetic import ApproachScene, write_video
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,7 @@ import pytest
 
 from looming.perception.pipeline import Pipeline
 from looming.record import Background, FrameRecord
-from looming.synthetic import ApproachScene
+from looming.sources.synthetic import ApproachScene
 
 pytest.importorskip("foxglove", reason="needs foxglove-sdk (pip install 'looming[foxglove]')")
 ws_client = pytest.importorskip("websockets.asyncio.client")

@@ -109,7 +109,7 @@ def _live_recording(args: argparse.Namespace, data: Any, label: str, cfg: Any, m
     import tempfile
     from pathlib import Path
 
-    from looming import bench
+    from looming.eval import bench
     from looming.record import RecordOptions
 
     runs: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}

@@ -58,7 +58,7 @@ def _image(schema_name: str, msg: Any) -> np.ndarray | None:
         if image is not None and image.ndim == 3 and image.shape[2] == 4:
             image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
         return image
-    from looming.ros.image import decode_image
+    from looming.sources.ros_image import decode_image
 
     return decode_image(str(msg.encoding), int(msg.height), int(msg.width), int(msg.step),
                         bytes(msg.data), False)
