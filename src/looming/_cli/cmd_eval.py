@@ -69,40 +69,43 @@ def register(p: argparse.ArgumentParser) -> None:
     sp.set_defaults(mode="no-foreground")
 
 
+#: each evaluation's options, from the command line's arguments (the registry's names).
+_OPTIONS = {
+    "foreground": lambda a: {"limit": a.limit},
+    "tracking": lambda a: {"tolerance_px": a.tolerance},
+    "collision": lambda a: {"fps": a.fps, "clear_s": a.clear_s, "gap": a.gap,
+                            "onsets": not a.no_onsets},
+    "speed": lambda a: {"budgets": _budgets(a.budgets), "n_frames": a.frames,
+                        "synthetic": a.synthetic},
+}
+#: each evaluation's data argument.
+_PATH = {"foreground": "dir", "tracking": "dir", "collision": "dir", "speed": "video"}
+
+
+def _budgets(text: str | None) -> tuple[int, ...]:
+    from looming.errors import ConfigError
+    from looming.eval.speed import DEFAULT_BUDGETS
+
+    if not text:
+        return DEFAULT_BUDGETS
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--budgets expects integers separated by commas, got '{text}'") from None
+
+
 def run(args: argparse.Namespace) -> int:
     from looming.errors import ConfigError
+    from looming.eval.registry import evaluate
 
     cfg, mode = config_from_args(args)
-    progress = not args.no_progress
-    if args.evaluation == "foreground":
-        from looming.eval.bgs import evaluate_foreground
-
-        rep = evaluate_foreground(args.dir, mode.apply(cfg), limit=args.limit, progress=progress)
-    elif args.evaluation == "tracking":
-        from looming.eval.tracking import evaluate_tracking
-
-        rep = evaluate_tracking(args.dir, mode.apply(cfg), tolerance_px=args.tolerance,
-                                progress=progress)
-    elif args.evaluation == "collision":
-        from looming.eval.collision import evaluate_collision
-
-        rep = evaluate_collision(args.dir, cfg, mode, fps=args.fps, progress=progress,
-                                 clear_s=args.clear_s, gap=args.gap, onsets=not args.no_onsets)
-    else:
-        from looming.eval.speed import DEFAULT_BUDGETS, evaluate_speed
-
-        budgets: tuple[int, ...] = DEFAULT_BUDGETS
-        if args.budgets:
-            try:
-                budgets = tuple(int(v) for v in args.budgets.split(","))
-            except ValueError:
-                raise ConfigError(f"--budgets expects integers separated by commas, got "
-                                  f"'{args.budgets}'") from None
+    name = args.evaluation
+    if name == "speed":
         if not 1e-4 <= args.quality <= 1.0:
             raise ConfigError(f"--quality must lie in [0.0001, 1], got {args.quality}")
         cfg.features.quality_level = args.quality
-        rep = evaluate_speed(cfg, mode, video=args.video, budgets=budgets, n_frames=args.frames,
-                             synthetic=args.synthetic, progress=progress)
+    rep = evaluate(name, getattr(args, _PATH[name]), cfg, mode, **_OPTIONS[name](args),
+                   progress=not args.no_progress)
     print(rep.text())
     written = rep.write(args.out)
     print("\nwrote " + ", ".join(str(p) for p in written), file=sys.stderr)
