@@ -88,3 +88,11 @@ def test_thesis_preset_turns_off_the_extensions():
     assert c.tracking.persist is False and c.proximity.method == "template"
     assert c.proximity.baseline_s == 0.0 and c.proximity.include_unit_scale is False
     assert c.foreground.learning_rate == 0.1  # thesis values stay
+
+
+def test_every_parameter_description_is_one_short_line():
+    from looming.config import describe
+
+    for key, _default, _unit, _range, doc in describe():
+        assert doc and "\n" not in doc, key
+        assert len(doc) <= 140, f"{key}: {len(doc)} characters; the measurements go in docs/"

@@ -42,8 +42,7 @@ class ForegroundConfig:
                          unit="frames", lo=1, hi=100000)
     mixtures: int = param(5, "Gaussians per pixel (OpenCV default for MOG)", lo=1, hi=10)
     noise_sigma: float = param(
-        8.0, "MOG: initial standard deviation of a new Gaussian in grey levels (OpenCV uses 15); "
-        "8 finds the approaching bottle of the looming-bottle clip at frame 56 instead of 102",
+        8.0, "MOG: initial standard deviation of a new Gaussian (OpenCV: 15; docs/pipeline.md)",
         unit="grey levels", lo=0.5, hi=100.0,
     )
     var_threshold: float = param(16.0, "MOG2: squared Mahalanobis distance to the background "
@@ -67,18 +66,8 @@ class ForegroundConfig:
         "speed; 1 = off, then model_width_px applies)", lo=1.0, hi=8.0,
     )
     model_sampling: str = param(
-        "checkerboard", "the pixels that feed the background model in frames at least twice "
-        "model_width_px wide: all; checkerboard (half, in a quincunx: each row every other "
-        "pixel, alternating); rows or columns (every other one); grid (a quarter: every other "
-        "pixel of every other row). Each sampled pixel keeps its exact model and lends its label "
-        "to its unsampled neighbour; the mask is closed and filtered at full size. checkerboard "
-        "(default) at 640x360 on one core: MOG 4.2 -> 2.1 ms, pipeline median 8.5 -> 5.5 ms "
-        "(bikes, with the allocator setting); simulator closed loop, proposed, 5 runs x 3 "
-        "scenarios x seeds scenario/7/3/11/5/13: 142 of 150 obstacles avoided (all: 145), with "
-        "group_by_depth 146 (all: 148), so it costs about 2 in 150 (grid: 46 of the first 50 like "
-        "all); synthetic approach: the same first "
-        "approaching frame +-1 in 5 of 6 placements (one 5 frames later; grid: 2-3 later in all "
-        "6); frames under 640 px (looming-bottle) unchanged",
+        "checkerboard", "pixels that feed the background model in wide frames; each lends its "
+        "label to its unsampled neighbour (docs/performance.md)",
         choices=("all", "checkerboard", "rows", "columns", "grid"),
     )
     model_width_px: int = param(
@@ -126,16 +115,12 @@ class TrackingConfig:
     max_iterations: int = param(30, "LK iterations per level", lo=1, hi=200)
     epsilon: float = param(0.01, "LK convergence threshold", unit="px", lo=1e-6, hi=1.0)
     persist: bool = param(
-        True, "keep tracking points after they leave the foreground mask (the thesis tracks "
-        "objects found in the foreground irrespective of their motion, 6); off = re-detect "
-        "every frame",
+        True, "keep tracking points after they leave the foreground mask (thesis 6); off = "
+        "re-detect every frame",
     )
     gain_compensation: bool = param(
-        True, "scale the previous frame to the current frame's mean brightness before LK, so an "
-        "exposure change does not break every track at once. looming experiments (5 runs x 3 "
-        "scenarios x 4 modes): successes 29 -> 30, collisions 31 -> 27 alone; with "
-        "decision.lost_full = 1, 31 successes and 21 collisions (proposed: 9 -> 10 goals, 13 -> 16 "
-        "of 25 obstacles); PULP-Himax collision F1 unchanged (0.700)",
+        True, "scale the previous frame to the current one's mean brightness before LK (exposure "
+        "changes; docs/pipeline.md)",
     )
     fb_max_px: float = param(
         1.0, "forward-backward check: drop points that do not return within this distance",
@@ -172,24 +157,16 @@ class ProximityConfig:
 
     enabled: bool = param(True, "estimate expansion by multi-scale template matching")
     method: str = param(
-        "fused", "template: Algorithm 3 only (thesis); tracks: growth of the obstacle's tracked "
-        "point constellation over the baseline; fused: tracks when enough points were tracked "
-        "over the baseline, else the template", choices=("template", "tracks", "fused"),
+        "fused", "expansion strategy: template (Alg. 3), tracks (point constellation) or fused "
+        "(tracks, else template)", choices=("template", "tracks", "fused"),
     )
     min_track_pairs: int = param(6, "tracks: point pairs needed for a constellation scale",
                                  lo=1, hi=100000)
     min_pair_px: float = param(8.0, "tracks: ignore point pairs closer than this at the baseline",
                                unit="px", lo=1.0, hi=1000.0)
     min_inliers: float = param(
-        0.0, "tracks: use a constellation scale only when at least this fraction of the "
-        "group's points follow one similarity transform within inlier_tol_px, else no "
-        "estimate (0 = off). 0.75 with scale_check = peak: PULP-Himax F1 test_15 at 5, 10, "
-        "20 fps 0.900 -> 1.000, 0.769 -> 0.857, 0.744 unchanged, test_2 unchanged (0.6 changes "
-        "nothing); alone: 0.769 -> 0.841 at 5 fps, 10 and 20 fps unchanged, the clock's AUC "
-        "at 10 fps 0.951 -> 0.766. In the simulator it rejects 22 of 34 constellation scales "
-        ">= 1.1 (all 11 >= 1.2: a close tree's tracks err by more than 2 px), so it is off "
-        "(docs/eval.md)",
-        unit="fraction", lo=0.0, hi=1.0,
+        0.0, "tracks: use a constellation scale only when this fraction of the points follow "
+        "one similarity (0 = off; docs/eval.md)", unit="fraction", lo=0.0, hi=1.0,
     )
     inlier_tol_px: float = param(2.0, "tracks: a point follows the similarity when it lies "
                                  "within this distance of it (min_inliers)", unit="px",
@@ -217,34 +194,15 @@ class ProximityConfig:
     max_template_px: int = param(160, "templates are shrunk to at most this side (speed)",
                                  unit="px", lo=16, hi=4000)
     scale_search: str = param(
-        "coarse", "score every scale (all) or every other scale and then the best one's neighbours "
-        "(coarse: the same best scale when the scores have one peak; bikes 640x360: 36% fewer "
-        "matches, 60 -> 41 in the worst frame, the same commands on bikes, looming-bottle and "
-        "the synthetic approach; 6 of 788 obstacle scales differ, all but one scoring < 0.35)",
-        choices=("all", "coarse"),
+        "coarse", "score every scale (all), or every other one and then the best one's "
+        "neighbours (coarse; docs/performance.md)", choices=("all", "coarse"),
     )
     crop_at_edges: bool = param(
-        False, "when a scale's baseline region runs off the frame, crop the template by the same "
-        "part and score the scale on what both frames show (off: such scales are scored only "
-        "when the clipped region still holds the whole template, so near the edges a larger "
-        "scale can win by default). Off by default: PULP-Himax pooled F1 at 3/5/10/20 fps "
-        "0.847/0.742/0.687/0.691 -> 0.847/0.836/0.718/0.704 (test_15 better, test_2 unchanged), "
-        "but the simulator closed loop (proposed, 150 flights, seeds scenario/7/3/11/5/13) "
-        "146 -> 144 obstacles avoided; open-loop inputs, looming-bottle and the synthetic "
-        "approach identical")
+        False, "score a scale whose baseline region runs off the frame on the part both frames "
+        "show (docs/eval.md)")
     scale_check: str = param(
-        "off", "template, when the smallest scale (1.0) cannot be scored because its baseline "
-        "region falls off the frame: off = use the best of the larger scales (they win by "
-        "default: PULP-Himax test_15 frame 3, a frame-filling window of a turning camera, got "
-        "1.6, TTC 0.5 s); peak = no match when the best is the smallest scale scored (it beat no "
-        "smaller one); unit = no match at all. looming eval collision F1 test_15 at 5, 10, 20 "
-        "fps: off 0.769, 0.726, 0.726; peak 0.900, 0.769, 0.744; unit 0.900, 0.769, 0.756; "
-        "test_2 0.647, 0.564, 0.579 in all three. But the same bias often gives a close "
-        "obstacle whose window touches the frame's edges its (real) growth: simulator "
-        "(proposed, 3 experiments x 5 runs, seeds default, 7, 3, 11) obstacles avoided off "
-        "100/100, peak 98/100 (two-cars seed 7 run 4 hits the first car after peak drops two "
-        "of its matches), unit 99/100, so off is the default. Bottle clip: first avoidance at frame 36 in "
-        "all three",
+        "off", "template, when scale 1.0 falls off the frame: off = best larger scale, peak = no "
+        "match if that beat none, unit = no match (docs/eval.md)",
         choices=("off", "peak", "unit"),
     )
     search_px: int = param(8, "search margin for the match at the template's scale",
@@ -266,12 +224,8 @@ class DecisionConfig:
         unit="px", lo=1.0, hi=500.0,
     )
     group_by_depth: bool = param(
-        True, "group near and far points (the depth stage's bins) into separate obstacles, so "
-        "a trunk's points do not merge with the tree line behind it and dilute its growth "
-        "(thesis 4.4 splits closer from further objects). Simulator closed loop, proposed, "
-        "5 runs x 3 scenarios x seeds scenario/7/3/11/5/13: 146 of 150 obstacles avoided with "
-        "it, 142 without (checkerboard background model; every pixel: 148 with, 145 without); "
-        "looming-bottle and the PULP collision decisions unchanged; the synthetic approach found as early or up to 4 frames earlier")
+        True, "group near and far points (the depth bins, thesis 4.4) into separate obstacles "
+        "(docs/pipeline.md)")
     min_obstacle_points: int = param(4, "obstacles need at least this many points",
                                      unit="points", lo=1, hi=1000)
     ttc_threat_s: float = param(
@@ -283,13 +237,8 @@ class DecisionConfig:
         unit="points", lo=1, hi=10000,
     )
     lost_full: float = param(
-        2.0, "lost-track cue: a sector's threat is its fraction of the previous frame's points "
-        "that fail to track (LK status, forward-backward check) over this; a near obstacle moves "
-        "and deforms beyond what LK follows (0 = off). Pooled PULP-Himax collision F1 (looming "
-        "eval collision, 10 fps): 0.394 off, 0.700 at 1, 0.687 at 2; simulator, proposed, 5 runs "
-        "each of the 3 experiments, default seed / seed 7: obstacles avoided 24/25 and 20/25 at "
-        "1, 25/25 and 21/25 at 2 (and off)",
-        unit="fraction", lo=0.0, hi=4.0,
+        2.0, "lost-track cue: a sector's threat is its fraction of points that fail to track "
+        "over this (0 = off; docs/eval.md)", unit="fraction", lo=0.0, hi=4.0,
     )
     lost_min_points: int = param(
         8, "lost-track cue: a sector needs at least this many points from the previous frame",
@@ -298,42 +247,32 @@ class DecisionConfig:
     on_threshold: float = param(0.5, "start avoiding when the centre threat reaches this",
                                 lo=0.0, hi=1.0)
     confirm_frames: int = param(
-        1, "start avoiding only when the centre threat reached on_threshold on this many of "
-        "the last confirm_window frames, this one included (1 = at once). 2 of 3: PULP-Himax "
-        "F1 (10 fps) test_15 0.726 -> 0.874, test_2 0.564 -> 0.579, but the simulator's "
-        "proposed mode loses obstacles (experiments --runs 5: two-trees 10/10 -> 8/10; seed 7: "
-        "single-tree 5/5 -> 4/5, two-trees 8/10 -> 2/10) and the bottle clip's first avoidance "
-        "moves from frame 36 to 78: real warnings are often single-frame spikes",
-        unit="frames", lo=1, hi=100,
+        1, "start avoiding only when the centre threat reached on_threshold on this many of the "
+        "last confirm_window frames (docs/eval.md)", unit="frames", lo=1, hi=100,
     )
     confirm_window: int = param(
         1, "frames over which confirm_frames are counted", unit="frames", lo=1, hi=100,
     )
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
     hold_s: float = param(
-        1.5, "keep avoiding at least this long after the threat goes: the cue fades before the "
-        "obstacle's edge has cleared the drone's width (at 1 m/s sideways, 1.5 m)",
-        unit="s", lo=0.0, hi=30.0,
+        1.5, "keep avoiding at least this long after the threat goes (the obstacle's edge must "
+        "clear the drone)", unit="s", lo=0.0, hi=30.0,
     )
     side_memory_s: float = param(
-        4.0, "after an avoidance ends, new avoidances keep its side for this long: the obstacle "
-        "just passed is beside the drone, out of the camera's view (0 = off)",
-        unit="s", lo=0.0, hi=60.0,
+        4.0, "after an avoidance, new ones keep its side this long: what it passed is beside the "
+        "drone (0 = off)", unit="s", lo=0.0, hi=60.0,
     )
     ground_row: float = param(
-        0.6, "obstacles whose top edge lies below this fraction of the frame height are no "
-        "threat: with a level forward camera the flight altitude projects onto the middle row, "
-        "so what stays in the lower part is ground passing below (thesis 5.3: ground features "
-        "made jagged paths); 1 = off", unit="fraction", lo=0.0, hi=1.0,
+        0.6, "obstacles whose top edge is below this fraction of the height are ground, no threat "
+        "(thesis 5.3; 1 = off)", unit="fraction", lo=0.0, hi=1.0,
     )
     stop_threshold: float = param(0.9, "stop when every sector is at least this threatening",
                                   lo=0.0, hi=1.0)
     cruise_mps: float = param(1.0, "forward speed when the way is clear (thesis 5.3: ~1 m/s)",
                               unit="m/s", lo=0.0, hi=20.0)
     avoid_forward_mps: float = param(
-        0.0, "forward speed while avoiding: 0, the thesis's left/right commands move sideways "
-        "only (5.3); creeping forward runs into a wide obstacle before its end is cleared",
-        unit="m/s", lo=0.0, hi=20.0,
+        0.0, "forward speed while avoiding (thesis 5.3: sideways only; creeping forward meets "
+        "wide obstacles)", unit="m/s", lo=0.0, hi=20.0,
     )
     avoid_lateral_mps: float = param(1.0, "sideways speed while avoiding", unit="m/s",
                                      lo=0.0, hi=20.0)
@@ -353,10 +292,8 @@ class RiskConfig:
         unit="s", lo=0.0, hi=30.0,
     )
     memory_s: float = param(
-        2.0, "forget the prediction when no approach was measured ahead for this long and the "
-        "centre shows trackable texture (PULP-Himax, 3-20 fps: at 2 s the AUC is at least that "
-        "at 0.5 or 1 s in all 8 sequence x rate cells, 4 s is mixed; see docs/eval.md)",
-        unit="s", lo=0.0, hi=60.0,
+        2.0, "forget the prediction after this long without an approach ahead on trackable "
+        "texture (docs/eval.md)", unit="s", lo=0.0, hi=60.0,
     )
     min_points: int = param(
         8, "tracked points in the centre sector that count as trackable texture", unit="points",
