@@ -187,10 +187,13 @@ class TemplateMatcher:
     baseline frame to now (from the tracked flow), px.
     """
 
+    #: frames kept at most, whatever the baseline (a bound on memory for a high frame rate).
+    MAX_FRAMES = 256
+
     def __init__(self, cfg: ProximityConfig) -> None:
         self.cfg = cfg
         self.scales = scales_of(cfg)
-        self._history: deque[tuple[float, np.ndarray]] = deque(maxlen=256)
+        self._history: deque[tuple[float, np.ndarray]] = deque(maxlen=self.MAX_FRAMES)
 
     def reset(self) -> None:
         self._history.clear()
