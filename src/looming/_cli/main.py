@@ -14,7 +14,7 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
-from looming import __version__, allocator
+from looming import __version__
 from looming.errors import LoomingError
 
 
@@ -99,6 +99,8 @@ def _main(argv: Sequence[str] | None) -> int:
         parser.print_help()
         return 2
     # the process is the command line's: keep frame-sized buffers in the heap (looming.allocator)
+    from looming import allocator
+
     allocator.tune()
     return int(args._run(args) or 0)
 
