@@ -36,7 +36,7 @@ SHEET_COLUMNS = 6
 
 def centre_share(ob: Obstacle, width_px: int, centre_width: float) -> float:
     """The obstacle's threat weighted by how much of it lies in the centre sector (the number
-    :func:`looming.control.policy.sector_threat` takes for the centre)."""
+    :func:`looming.perception.decision.sector_threat` takes for the centre)."""
     c0 = width_px * (1.0 - centre_width) / 2.0
     c1 = width_px - c0
     x, _, w, _ = ob.bbox_px
