@@ -79,6 +79,8 @@ class RunStats:
     wall_s: float = 0.0
     first_approaching: dict[str, Any] | None = None
     first_avoid: dict[str, Any] | None = None
+    #: why frames were skipped (``frames of 1x1 px, ...``), or ``""``
+    skip_reason: str = ""
 
     def add(self, result: FrameResult) -> None:
         self.processed += 1

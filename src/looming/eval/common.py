@@ -19,7 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError
+from looming.errors import LoomingError, cause
 
 
 class DatasetError(LoomingError):
@@ -67,19 +67,33 @@ def require_file(folder: Path, name: str, layout: str) -> Path:
     return p
 
 
+def _why(path: Path) -> str:
+    try:
+        with path.open("rb") as f:
+            return "it is empty" if not f.read(1) else "not an image OpenCV reads, or damaged"
+    except OSError as exc:
+        return cause(exc)
+
+
 def read_grey(path: Path) -> np.ndarray:
     """``(H, W) uint8`` grey image, or :class:`DatasetError` when it cannot be decoded."""
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    except cv2.error:  # a header claiming a size OpenCV refuses to allocate
+        img = None
     if img is None:
-        raise DatasetError(f"cannot read the image {path}")
+        raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img
 
 
 def read_bgr(path: Path) -> np.ndarray:
     """``(H, W, 3) uint8`` BGR image, or :class:`DatasetError` when it cannot be decoded."""
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    except cv2.error:
+        img = None
     if img is None:
-        raise DatasetError(f"cannot read the image {path}")
+        raise DatasetError(f"cannot read the image {path}: {_why(path)}")
     return img
 
 

@@ -11,18 +11,20 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import re
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
-from looming.errors import LoomingError
-from looming.sim.faults import FAULT_BOUNDS, FAULT_KINDS, FaultSpec
+from looming.bounds import check_field, param
+from looming.errors import ConfigError, LoomingError, read_user_text
+from looming.sim.faults import FAULT_KINDS, FaultSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -41,47 +43,65 @@ class ScenarioError(LoomingError, ValueError):
     """A scenario file or name is invalid."""
 
 
+_XY_M = 1000.0  # the world is a square of 2 km
+
+
 @dataclass(frozen=True)
 class DroneSpec:
     """The simulated vehicle (``[drone]``)."""
 
-    start: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    yaw_deg: float = 0.0
-    speed_mps: float = 1.0
-    radius_m: float = 0.3
-    goal_x_m: float = 12.0
-    max_time_s: float = 30.0
-    physics_hz: float = 60.0
-    tau_s: float = 0.25
-    max_accel_mps2: float = 2.0
-    max_speed_mps: float = 2.0
-    max_yaw_rate_radps: float = 1.5
-    wobble_deg: float = 1.0
-    wobble_tau_s: float = 0.4
-    attitude_tau_s: float = 0.15
-    wind_mps: tuple[float, float] = (0.0, 0.0)
-    gust_mps: float = 0.0
-    gust_tau_s: float = 2.0
-    drag_per_s: float = 0.4
+    start: tuple[float, float, float] = param(
+        (0.0, 0.0, 1.0), "start position x, y, z (z above the ground)", unit="m",
+        lo=(-_XY_M, -_XY_M, 0.0), hi=(_XY_M, _XY_M, 100.0))
+    yaw_deg: float = param(0.0, "start heading, from x toward y", unit="deg", lo=-360.0, hi=360.0)
+    speed_mps: float = param(1.0, "cruise speed", unit="m/s", lo=0.01, hi=10.0)
+    radius_m: float = param(0.3, "collision radius", unit="m", lo=0.01, hi=3.0)
+    goal_x_m: float = param(12.0, "the goal line, ahead of the start", unit="m", lo=-_XY_M,
+                            hi=_XY_M)
+    max_time_s: float = param(30.0, "time limit", unit="s", lo=0.1, hi=600.0)
+    physics_hz: float = param(60.0, "physics rate, a whole multiple of camera.fps", unit="Hz",
+                              lo=1.0, hi=1000.0)
+    tau_s: float = param(0.25, "time constant of the velocity tracking", unit="s", lo=0.01,
+                         hi=10.0)
+    max_accel_mps2: float = param(2.0, "acceleration limit", unit="m/s^2", lo=0.01, hi=50.0)
+    max_speed_mps: float = param(2.0, "speed limit", unit="m/s", lo=0.01, hi=30.0)
+    max_yaw_rate_radps: float = param(1.5, "yaw-rate limit", unit="rad/s", lo=0.01, hi=10.0)
+    wobble_deg: float = param(1.0, "standard deviation of the attitude wobble", unit="deg",
+                              lo=0.0, hi=20.0)
+    wobble_tau_s: float = param(0.4, "correlation time of the wobble", unit="s", lo=0.01,
+                                hi=10.0)
+    attitude_tau_s: float = param(0.15, "lag of the tilt behind the acceleration", unit="s",
+                                  lo=0.01, hi=5.0)
+    wind_mps: tuple[float, float] = param((0.0, 0.0), "steady wind x, y", unit="m/s", lo=-20.0,
+                                          hi=20.0)
+    gust_mps: float = param(0.0, "standard deviation of the gusts", unit="m/s", lo=0.0, hi=15.0)
+    gust_tau_s: float = param(2.0, "correlation time of the gusts", unit="s", lo=0.01, hi=60.0)
+    drag_per_s: float = param(0.4, "how fast the wind drags the drone along", unit="1/s",
+                              lo=0.0, hi=5.0)
 
 
 @dataclass(frozen=True)
 class CameraSpec:
     """The forward camera (``[camera]``); defaults like the AR.Drone 2.0 front camera as streamed."""
 
-    width: int = 640
-    height: int = 360
-    hfov_deg: float = 90.0
-    fps: float = 15.0
-    latency_s: float = 0.0
-    noise_std: float = 2.0
-    pitch_deg: float = 0.0
-    motion_blur: float = 0.0
-    blur_samples: int = 3
-    exposure_std: float = 0.0
-    auto_exposure_ev: float = 0.0
-    vibration_deg: float = 0.0
-    vibration_hz: float = 0.0
+    width: int = param(640, "image width", unit="px", lo=32, hi=1920)
+    height: int = param(360, "image height", unit="px", lo=24, hi=1080)
+    hfov_deg: float = param(90.0, "horizontal field of view", unit="deg", lo=10.0, hi=150.0)
+    fps: float = param(15.0, "frame rate", unit="Hz", lo=1.0, hi=120.0)
+    latency_s: float = param(0.0, "delivery delay, rounded to whole frames", unit="s", lo=0.0,
+                             hi=2.0)
+    noise_std: float = param(2.0, "Gaussian sensor noise", unit="grey levels", lo=0.0, hi=50.0)
+    pitch_deg: float = param(0.0, "camera pitch on the body, nose up positive", unit="deg",
+                             lo=-60.0, hi=60.0)
+    motion_blur: float = param(0.0, "exposure as a fraction of the frame period (0 = no blur)",
+                               lo=0.0, hi=1.0)
+    blur_samples: int = param(3, "renders averaged over the exposure", lo=2, hi=8)
+    exposure_std: float = param(0.0, "per-frame step of the log gain's random walk", lo=0.0,
+                                hi=1.0)
+    auto_exposure_ev: float = param(0.0, "size of the auto-exposure steps", unit="EV", lo=0.0,
+                                    hi=2.0)
+    vibration_deg: float = param(0.0, "mount vibration amplitude", unit="deg", lo=0.0, hi=10.0)
+    vibration_hz: float = param(0.0, "mount vibration frequency", unit="Hz", lo=0.0, hi=200.0)
 
 
 @dataclass(frozen=True)
@@ -91,17 +111,26 @@ class ObstacleSpec:
     and ``yaw_deg``. A moving obstacle goes from ``position`` through the ``path`` points at
     ``speed_mps``, starting at ``start_s`` into the flight, and stops at the last one."""
 
-    kind: str
-    position: tuple[float, float]
-    radius_m: float = 0.0
-    height_m: float = 0.0
-    size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    yaw_deg: float = 0.0
-    texture: str = ""
-    name: str = ""
-    path: tuple[tuple[float, float], ...] = ()
-    speed_mps: float = 0.0
-    start_s: float = 0.0
+    kind: str = param("tree", "what it is", choices=OBSTACLE_KINDS)
+    position: tuple[float, float] = param((0.0, 0.0), "centre of the footprint x, y", unit="m",
+                                          lo=-_XY_M, hi=_XY_M)
+    radius_m: float = param(0.0, "radius (trees, poles, signs, people)", unit="m", lo=0.01,
+                            hi=20.0)
+    height_m: float = param(0.0, "height (trees, poles, signs, people)", unit="m", lo=0.01,
+                            hi=100.0)
+    size_m: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), "length along x at yaw 0, width, height (the other kinds)", unit="m",
+        lo=0.01, hi=200.0)
+    yaw_deg: float = param(0.0, "orientation of a box-shaped obstacle", unit="deg", lo=-360.0,
+                           hi=360.0)
+    texture: str = param("", "a built-in texture or an image path ('' = by kind)")
+    name: str = param("", "the name used in collided_with ('' = <kind> <n>)")
+    path: tuple[tuple[float, float], ...] = param(
+        (), f"points [x, y] a moving obstacle goes through (1 to {MAX_PATH_POINTS})", unit="m",
+        lo=-_XY_M, hi=_XY_M)
+    speed_mps: float = param(0.0, "speed along the path", unit="m/s", lo=0.01, hi=20.0)
+    start_s: float = param(0.0, "when it starts moving, into the flight", unit="s", lo=0.0,
+                           hi=600.0)
 
     @property
     def moving(self) -> bool:
@@ -127,29 +156,38 @@ class ObstacleSpec:
 class SceneSpec:
     """The surroundings (``[scene]``)."""
 
-    ground: str = "grass"
-    road_width_m: float = 0.0
-    road_markings: bool = False
-    shadows: bool = False
-    backdrop_trees: int = 24
-    backdrop_radius_m: tuple[float, float] = (18.0, 40.0)
-    light_azimuth_deg: float = 150.0
-    light_elevation_deg: float = 50.0
-    light: float = 0.85
-    ambient: float = 0.45
+    ground: str = param("grass", "ground texture")
+    road_width_m: float = param(0.0, "width of a road along x (0 = none)", unit="m", lo=0.0,
+                                hi=60.0)
+    road_markings: bool = param(False, "paint lane markings on the road")
+    shadows: bool = param(False, "cast shadows")
+    backdrop_trees: int = param(24, "scattered trees around the scene", lo=0, hi=MAX_OBSTACLES)
+    backdrop_radius_m: tuple[float, float] = param(
+        (18.0, 40.0), "their distance from the middle of the course, min and max", unit="m",
+        lo=1.0, hi=85.0)
+    light_azimuth_deg: float = param(150.0, "where the sun shines from, from x toward y",
+                                     unit="deg", lo=-360.0, hi=360.0)
+    light_elevation_deg: float = param(50.0, "the sun's elevation", unit="deg", lo=0.0, hi=90.0)
+    light: float = param(0.85, "sun intensity", lo=0.0, hi=2.0)
+    ambient: float = param(0.45, "sky light intensity", lo=0.0, hi=2.0)
 
 
 @dataclass(frozen=True)
 class RandomizeSpec:
     """Per-run variation (``[randomize]``): run k of seed s draws from ``(s, k)``."""
 
-    seed: int = 0
-    start_y_m: tuple[float, float] = (0.0, 0.0)
-    start_x_m: tuple[float, float] = (0.0, 0.0)
-    jitter_m: float = 0.0
-    textures: bool = True
-    light_deg: float = 10.0
-    start_time_s: float = 0.0
+    seed: int = param(0, "default seed (--seed overrides)", lo=0, hi=2**32 - 1)
+    start_y_m: tuple[float, float] = param((0.0, 0.0), "start offset across the course, min and "
+                                           "max", unit="m", lo=-50.0, hi=50.0)
+    start_x_m: tuple[float, float] = param((0.0, 0.0), "start offset along the course, min and "
+                                           "max", unit="m", lo=-50.0, hi=50.0)
+    jitter_m: float = param(0.0, "each obstacle moves by up to this in x and y", unit="m",
+                            lo=0.0, hi=5.0)
+    textures: bool = param(True, "vary the texture patterns per run")
+    light_deg: float = param(10.0, "the sun's azimuth varies by up to this", unit="deg", lo=0.0,
+                             hi=180.0)
+    start_time_s: float = param(0.0, "moving obstacles start up to this much earlier or later",
+                                unit="s", lo=0.0, hi=60.0)
 
 
 @dataclass(frozen=True)
@@ -168,9 +206,17 @@ class Scenario:
         """A copy with some keys of ``drone``, ``camera``, ``scene`` or ``randomize`` replaced."""
         out = self
         for table, values in tables.items():
+            if table not in _TABLE_TYPES:
+                raise ScenarioError(f"unknown scenario table '{table}': choose one of "
+                                    f"{', '.join(_TABLE_TYPES)}")
             spec = getattr(out, table)
-            out = dataclasses.replace(out, **{table: dataclasses.replace(spec, **values)})
+            checked = _table(self.name, _Lines(""), table, values, type(spec))
+            given = {k: getattr(checked, k) for k in values}
+            out = dataclasses.replace(out, **{table: dataclasses.replace(spec, **given)})
         return out
+
+
+_SPECS = (DroneSpec, CameraSpec, ObstacleSpec, SceneSpec, RandomizeSpec, FaultSpec)
 
 
 @dataclass(frozen=True)
@@ -219,78 +265,6 @@ _REQUIRED = {
     "drone": ("start", "speed_mps", "radius_m", "goal_x_m", "max_time_s"),
     "camera": ("width", "height", "hfov_deg", "fps", "latency_s", "noise_std"),
 }
-#: what the simulator can honour, per key: (low, high, low excluded); tuples are checked per value
-_BOUNDS: dict[str, tuple[float, float, bool]] = {
-    "drone.start": (-1000.0, 1000.0, False),
-    "drone.speed_mps": (0.0, 10.0, True),
-    "drone.radius_m": (0.0, 3.0, True),
-    "drone.goal_x_m": (-1000.0, 1000.0, False),
-    "drone.max_time_s": (0.0, 600.0, True),
-    "drone.yaw_deg": (-360.0, 360.0, False),
-    "drone.physics_hz": (1.0, 1000.0, False),
-    "drone.tau_s": (0.0, 10.0, True),
-    "drone.max_accel_mps2": (0.0, 50.0, True),
-    "drone.max_speed_mps": (0.0, 30.0, True),
-    "drone.max_yaw_rate_radps": (0.0, 10.0, True),
-    "drone.wobble_deg": (0.0, 20.0, False),
-    "drone.wobble_tau_s": (0.0, 10.0, True),
-    "drone.attitude_tau_s": (0.0, 5.0, True),
-    "drone.wind_mps": (-20.0, 20.0, False),
-    "drone.gust_mps": (0.0, 15.0, False),
-    "drone.gust_tau_s": (0.0, 60.0, True),
-    "drone.drag_per_s": (0.0, 5.0, False),
-    "camera.width": (32, 1920, False),
-    "camera.height": (24, 1080, False),
-    "camera.hfov_deg": (10.0, 150.0, False),
-    "camera.fps": (0.0, 120.0, True),
-    "camera.latency_s": (0.0, 2.0, False),
-    "camera.noise_std": (0.0, 50.0, False),
-    "camera.pitch_deg": (-60.0, 60.0, False),
-    "camera.motion_blur": (0.0, 1.0, False),
-    "camera.blur_samples": (2, 8, False),
-    "camera.exposure_std": (0.0, 1.0, False),
-    "camera.auto_exposure_ev": (0.0, 2.0, False),
-    "camera.vibration_deg": (0.0, 10.0, False),
-    "camera.vibration_hz": (0.0, 200.0, False),
-    "scene.road_width_m": (0.0, 60.0, False),
-    "scene.backdrop_trees": (0, 200, False),
-    "scene.backdrop_radius_m": (1.0, 85.0, False),
-    "scene.light_azimuth_deg": (-360.0, 360.0, False),
-    "scene.light_elevation_deg": (0.0, 90.0, False),
-    "scene.light": (0.0, 2.0, False),
-    "scene.ambient": (0.0, 2.0, False),
-    "randomize.seed": (0, 2**32 - 1, False),
-    "randomize.start_y_m": (-50.0, 50.0, False),
-    "randomize.start_x_m": (-50.0, 50.0, False),
-    "randomize.jitter_m": (0.0, 5.0, False),
-    "randomize.light_deg": (0.0, 180.0, False),
-    "randomize.start_time_s": (0.0, 60.0, False),
-    "obstacle.position": (-1000.0, 1000.0, False),
-    "obstacle.radius_m": (0.0, 20.0, True),
-    "obstacle.height_m": (0.0, 100.0, True),
-    "obstacle.size_m": (0.0, 200.0, True),
-    "obstacle.yaw_deg": (-360.0, 360.0, False),
-    "obstacle.path": (-1000.0, 1000.0, False),
-    "obstacle.speed_mps": (0.0, 20.0, True),
-    "obstacle.start_s": (0.0, 600.0, False),
-}
-
-
-def _bounds_of(table: str, key: str) -> tuple[float, float, bool] | None:
-    return _BOUNDS.get(f"{'obstacle' if table.startswith('obstacles[') else table}.{key}")
-
-
-def _check_bounds(bad: Any, table: str, key: str, values: list[float]) -> None:
-    b = _bounds_of(table, key)
-    if b is None:
-        return
-    lo, hi, open_lo = b
-    for v in values:
-        if (v <= lo if open_lo else v < lo) or v > hi:
-            low = f"more than {lo:g}" if open_lo else f"at least {lo:g}"
-            raise bad(f"{low} and at most {hi:g}")
-
-
 class _Lines:
     """Finds the line of a key in the TOML text (tomllib gives none)."""
 
@@ -336,64 +310,61 @@ def _fail(src: str, lines: _Lines, table: str, key: str, msg: str) -> ScenarioEr
     return ScenarioError(f"{src}: {_key_name(table, key)}{_where(lines, table, key)}: {msg}")
 
 
-def _convert(src: str, lines: _Lines, table: str, key: str, value: Any, default: Any) -> Any:
-    def bad(what: str) -> ScenarioError:
-        return _fail(src, lines, table, key, f"must be {what}, got {value!r}")
-
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise bad("true or false")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad("an integer")
-        _check_bounds(bad, table, key, [value])
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise bad("a number")
-        _check_bounds(bad, table, key, [value])
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise bad("a string")
-        return value
-    if isinstance(default, tuple):
-        n = len(default)
-        if (not isinstance(value, list) or len(value) != n or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value)):
-            if key == "path" and table.startswith("obstacles["):
-                return _path(bad, table, key, value)
-            raise bad(f"a list of {n} numbers")
-        _check_bounds(bad, table, key, list(value))
+def _convert(src: str, lines: _Lines, table: str, key: str, value: Any,
+             f: dataclasses.Field[Any]) -> Any:
+    """``value`` checked against the field's type and range (:mod:`looming.bounds`, the
+    configuration's mechanism); lists of numbers become tuples, integers floats where the
+    field is a float."""
+    if key == "path" and table.startswith("obstacles["):
+        return _path(src, lines, table, key, value, f)
+    try:
+        check_field(key, value, _hint(f), f.metadata, f.default)
+    except ConfigError as exc:
+        raise _fail(src, lines, table, key, str(exc).removeprefix(f"{key} ")) from None
+    if isinstance(value, list):
         return tuple(float(v) for v in value)
-    raise AssertionError(default)  # pragma: no cover
+    if _hint(f) is float:
+        return float(value)
+    return value
 
 
-def _path(bad: Any, table: str, key: str, value: Any) -> tuple[tuple[float, float], ...]:
-    ok = isinstance(value, list) and 1 <= len(value) <= MAX_PATH_POINTS and all(
-        isinstance(p, list) and len(p) == 2 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)
-        for p in value)
-    if not ok:
-        raise bad(f"a list of 1 to {MAX_PATH_POINTS} points [x, y]")
-    _check_bounds(bad, table, key, [float(v) for p in value for v in p])
+def _path(src: str, lines: _Lines, table: str, key: str, value: Any,
+          f: dataclasses.Field[Any]) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, list) or not 1 <= len(value) <= MAX_PATH_POINTS:
+        raise _fail(src, lines, table, key, f"must be a list of 1 to {MAX_PATH_POINTS} points "
+                    f"[x, y], got {value!r}"[:200])
+    for p in value:  # each point: 2 numbers in the field's range
+        try:
+            check_field(f"{key} point", p, tuple, f.metadata, (0.0, 0.0))
+        except ConfigError as exc:
+            raise _fail(src, lines, table, key, str(exc).removeprefix(f"{key} ")) from None
     return tuple((float(p[0]), float(p[1])) for p in value)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return get_type_hints(cls)
+
+
+def _hint(f: dataclasses.Field[Any]) -> Any:
+    for cls in _SPECS:
+        if cls.__dataclass_fields__.get(f.name) is f:
+            return _hints(cls)[f.name]
+    raise AssertionError(f.name)  # pragma: no cover
 
 
 def _table(src: str, lines: _Lines, name: str, data: Any, cls: type, required: tuple[str, ...] = ()
            ) -> Any:
     if not isinstance(data, dict):
         raise _fail(src, lines, "", name, "must be a table")
-    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {}
     for key, value in data.items():
-        if key not in defaults:
-            close = difflib.get_close_matches(key, list(defaults), n=1, cutoff=0.5)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(defaults)}"
+        if key not in fields:
+            close = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.5)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(fields)}"
             raise _fail(src, lines, name, key, f"unknown key{hint}")
-        values[key] = _convert(src, lines, name, key, value, defaults[key])
+        values[key] = _convert(src, lines, name, key, value, fields[key])
     for key in required:
         if key not in values:
             raise ScenarioError(f"{src}: [{name}]{_where(lines, name, '')} is missing the required "
@@ -426,9 +397,8 @@ def _obstacle(src: str, lines: _Lines, i: int, data: Any) -> ObstacleSpec:
         if key not in data:
             raise ScenarioError(f"{src}: [[obstacles]] #{i + 1} ({kind}){_where(lines, table, '')} "
                                 f"is missing the required key '{key}'")
-    defaults = {f.name: f.default for f in dataclasses.fields(ObstacleSpec)}
-    defaults["kind"], defaults["position"] = "", (0.0, 0.0)
-    values = {k: _convert(src, lines, table, k, v, defaults[k]) for k, v in data.items()}
+    fields = {f.name: f for f in dataclasses.fields(ObstacleSpec)}
+    values = {k: _convert(src, lines, table, k, v, fields[k]) for k, v in data.items()}
     if values.get("path") and "speed_mps" not in values:
         raise _fail(src, lines, table, "path", "needs speed_mps, the speed along it in m/s")
     if ("speed_mps" in values or "start_s" in values) and not values.get("path"):
@@ -463,14 +433,11 @@ def _fault(src: str, lines: _Lines, i: int, data: Any) -> FaultSpec:
             close = difflib.get_close_matches(key, allowed[1:], n=1, cutoff=0.7)
             hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(allowed)}"
             raise _fail(src, lines, table, key, f"is not a key of a {kind} fault{hint}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise _fail(src, lines, table, key, f"must be a number, got {value!r}")
-        lo, hi = FAULT_BOUNDS[key]
-        if not lo <= value <= hi or (key in ("rate", "latency_s") and value <= 0):
-            low = f"above {lo:g}" if key in ("rate", "latency_s") else f"at least {lo:g}"
-            raise _fail(src, lines, table, key, f"must be {low} and at most {hi:g}, got {value!r}")
-        values[key] = float(value)
+        values[key] = _convert(src, lines, table, key, value, _FAULT_FIELDS[key])
     return FaultSpec(**values)
+
+
+_FAULT_FIELDS = {f.name: f for f in dataclasses.fields(FaultSpec)}
 
 
 def parse(text: str, source: str = "<scenario>") -> Scenario:
@@ -479,6 +446,9 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not valid TOML: arrays or tables nested too "
+                            "deeply") from None
     lines = _Lines(text)
     for key in data:
         if key not in _TOP_KEYS:
@@ -507,16 +477,14 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     if not isinstance(faults, list):
         raise _fail(source, lines, "", "faults", "must be an array of tables [[faults]]")
     fault_specs = tuple(_fault(source, lines, i, f) for i, f in enumerate(faults))
-    r = tables["randomize"]
-    for key in ("start_y_m", "start_x_m"):
-        lo, hi = getattr(r, key)
+    for table, key in (("randomize", "start_y_m"), ("randomize", "start_x_m"),
+                       ("scene", "backdrop_radius_m")):
+        lo, hi = getattr(tables[table], key)
         if hi < lo:
-            raise _fail(source, lines, "randomize", key, "must be [min, max] with min <= max")
+            raise _fail(source, lines, table, key, "must be [min, max] with min <= max")
     d = tables["drone"]
     if d.goal_x_m <= d.start[0]:
         raise _fail(source, lines, "drone", "goal_x_m", "must lie ahead of the start (x)")
-    if not 0.0 <= d.start[2] <= 100.0:
-        raise _fail(source, lines, "drone", "start", "must have a height z between 0 and 100 m")
     if d.speed_mps > d.max_speed_mps:
         raise _fail(source, lines, "drone", "speed_mps",
                     f"must be at most drone.max_speed_mps ({d.max_speed_mps:g} m/s)")
@@ -524,9 +492,6 @@ def parse(text: str, source: str = "<scenario>") -> Scenario:
     if c.vibration_deg > 0 and c.vibration_hz <= 0:
         raise _fail(source, lines, "camera", "vibration_hz",
                     "must be more than 0 when camera.vibration_deg is set")
-    lo, hi = tables["scene"].backdrop_radius_m
-    if hi < lo:
-        raise _fail(source, lines, "scene", "backdrop_radius_m", "must be [min, max] with min <= max")
     return Scenario(name=data["name"], description=data["description"], obstacles=obs,
                     source=source, faults=fault_specs, **tables)
 
@@ -541,9 +506,13 @@ def load(spec: str | Path) -> Scenario:
     """A scenario from a file path or a built-in name."""
     path = Path(spec)
     if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
+        if not path.exists():
             raise ScenarioError(f"scenario file {path} does not exist")
-        return parse(path.read_text(encoding="utf-8"), str(path))
+        try:
+            text = read_user_text(path, "scenario file")
+        except ConfigError as exc:
+            raise ScenarioError(str(exc)) from None
+        return parse(text, str(path))
     names = builtin_names()
     if str(spec) not in names:
         close = difflib.get_close_matches(str(spec), names, n=1, cutoff=0.4)
