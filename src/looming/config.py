@@ -263,9 +263,8 @@ class DecisionConfig:
         "drone (0 = off)", unit="s", lo=0.0, hi=60.0,
     )
     trigger: str = param(
-        "frame", "what the controller compares with its thresholds in the centre: frame = this "
-        "frame's sector threat (thesis); clock = the risk of the predicted contact of the "
-        "obstacles on the course (course stage), remembered over clock_window_s",
+        "frame", "centre threat the controller uses: frame = this frame's (thesis); clock = the "
+        "predicted contact's risk (course stage)",
         choices=("frame", "clock"),
     )
     clock_window_s: float = param(0.5, "clock: the predicted contact is the median of the "
