@@ -216,9 +216,8 @@ class DecisionConfig:
     """Threat per sector, the command and its velocity (thesis 5.3)."""
 
     strategy: str = param(
-        "sectors", "controller: sectors (thesis 5.3: left/centre/right, sideways until the centre "
-        "clears) or gaps (free space per column, hover and turn, course return; an option: "
-        "docs/simulator.md)", choices=("sectors", "gaps"),
+        "sectors", "controller: sectors (thesis 5.3, sideways until the centre clears) or gaps "
+        "(free columns, hover and turn; docs/simulator.md)", choices=("sectors", "gaps"),
     )
     hfov_deg: float = param(90.0, "horizontal field of view of the camera (gaps: column bearings)",
                             unit="deg", lo=10.0, hi=170.0)
