@@ -20,7 +20,7 @@ import pytest
 from looming._cli.main import main
 from looming.errors import OutputError
 from looming.outputs import JsonlWriter, ReservedJson
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 root_only = pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
                                reason="mounting a tmpfs and dropping to nobody need root on Linux")

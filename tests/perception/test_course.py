@@ -7,7 +7,7 @@ import pytest
 from looming import Command, Config, Pipeline
 from looming.config import load_toml
 from looming.perception.course import contains
-from looming.synthetic import ApproachScene, texture
+from looming.sources.synthetic import ApproachScene, texture
 
 W, H, FPS = 320, 240, 15.0
 

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from looming.runner import RunStats
-from looming.stats import StreamingPercentiles
+from looming.stats import RunStats, StreamingPercentiles
 
 
 def test_percentiles_are_within_half_a_percent_of_the_exact_ones():
@@ -34,7 +33,7 @@ def test_an_empty_stream_has_no_percentile():
 
 def test_run_stats_timings_stay_bounded(tmp_path):
     from looming import Pipeline
-    from looming.synthetic import ApproachScene
+    from looming.sources.synthetic import ApproachScene
 
     stats = RunStats()
     pipe = Pipeline()

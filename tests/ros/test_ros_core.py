@@ -12,7 +12,7 @@ import pytest
 from looming.config import Config
 from looming.errors import SourceError
 from looming.ros.base import RosImageSource
-from looming.ros.image import decode_image, encode_image
+from looming.sources.ros_image import decode_image, encode_image
 from looming.types import Velocity
 from looming.vehicles.ardrone import tilt_fractions
 

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from looming._cli.main import main
-from looming.synthetic import texture
+from looming.sources.synthetic import texture
 
 EXAMPLES = int(os.environ.get("LOOMING_FUZZ_EXAMPLES", "40"))
 

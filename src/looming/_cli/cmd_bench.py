@@ -114,7 +114,7 @@ def _live_recording(args: argparse.Namespace, data: Any, label: str, cfg: Any, m
     import tempfile
     from pathlib import Path
 
-    from looming import bench
+    from looming.eval import bench
     from looming.record import RecordOptions
 
     runs: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
@@ -169,8 +169,8 @@ def _live_recording(args: argparse.Namespace, data: Any, label: str, cfg: Any, m
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from looming import bench
     from looming.errors import LoomingError
+    from looming.eval import bench
 
     if args.recording and not args.live:
         raise LoomingError("--recording compares live runs: give --live too")

@@ -18,7 +18,7 @@ camera is a source, its dynamics a vehicle). What happens to a frame is the same
 The clock is injected (:mod:`looming.flight.clock`):
 
 * on the :class:`~looming.flight.clock.WallClock` (real drones) three threads run: a frame
-  thread fills a one-slot :class:`~looming.sources.files.LatestFrame` (a recorded file is played
+  thread fills a one-slot :class:`~looming.sources.mailbox.LatestFrame` (a recorded file is played
   at its own frame rate, as a camera would deliver it), the main thread runs the pipeline, and a
   command thread sends at the command rate;
 * on a :class:`~looming.flight.clock.SimClock` the loop is single-threaded and deterministic:
@@ -57,9 +57,9 @@ from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
 from looming.flight.clock import SimClock, WallClock
 from looming.outputs import JsonlWriter, prepare_dir, write_json
-from looming.runner import RunStats
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
+from looming.stats import RunStats
 from looming.types import Command, ControlOutput, FrameResult, Velocity
 from looming.vehicles.base import Vehicle
 

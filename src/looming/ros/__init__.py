@@ -1,6 +1,6 @@
-"""ROS 1 and ROS 2 nodes, and ROS image conversion.
+"""ROS 1 and ROS 2 nodes (ROS image conversion is :mod:`looming.sources.ros_image`).
 
-Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.ros.image` (the bag
+Nothing here imports ``rclpy`` or ``rospy`` at import time: :mod:`looming.sources.ros_image` (the bag
 source uses it too), :mod:`looming.ros.base` (the image source, link and vehicle that ROS 1 and
 ROS 2 share) and :mod:`looming.ros.node` (a node: that vehicle flown by the one flight loop) are
 middleware-free, and :mod:`looming.ros.ros2_node` / :mod:`looming.ros.ros1_node` import their

@@ -20,7 +20,7 @@ import numpy as np
 
 from looming.errors import LoomingError
 from looming.sources.base import Frame, Source
-from looming.sources.files import LatestFrame
+from looming.sources.mailbox import LatestFrame
 from looming.types import Velocity
 from looming.vehicles.base import Vehicle, VehicleState
 

@@ -25,8 +25,8 @@ import numpy as np
 from looming.config import Config, Mode, Ros2Config
 from looming.errors import LoomingError
 from looming.ros.base import RosLink
-from looming.ros.image import decode_compressed, decode_image, stamp_to_s
 from looming.ros.node import RosNode
+from looming.sources.ros_image import decode_compressed, decode_image, stamp_to_s
 from looming.types import Velocity
 
 log = logging.getLogger(__name__)

@@ -20,6 +20,7 @@ import numpy as np  # noqa: E402
 
 from looming.errors import SourceError, cause
 from looming.sources.base import Frame, Source
+from looming.sources.mailbox import LatestFrame
 
 log = logging.getLogger(__name__)
 
@@ -239,43 +240,6 @@ class CameraSource(Source):
         self._cap.release()
 
 
-class LatestFrame:
-    """A one-slot mailbox: ``put`` replaces, ``get`` waits for a frame newer than the last one
-    taken. Counts the frames that were replaced before anyone took them (``dropped``)."""
-
-    def __init__(self) -> None:
-        self._cond = threading.Condition()
-        self._frame: Frame | None = None
-        self._closed = False
-        self.dropped = 0
-
-    def put(self, frame: Frame) -> None:
-        with self._cond:
-            if self._frame is not None:
-                self.dropped += 1
-            self._frame = frame
-            self._cond.notify_all()
-
-    def close(self) -> None:
-        with self._cond:
-            self._closed = True
-            self._cond.notify_all()
-
-    @property
-    def closed(self) -> bool:
-        """No more frames will be put (frames already in it can still be taken)."""
-        return self._closed
-
-    def get(self, timeout_s: float | None = None) -> Frame | None:
-        """The newest frame not yet taken; ``None`` when closed (and empty) or on time-out."""
-        with self._cond:
-            if not self._cond.wait_for(lambda: self._frame is not None or self._closed,
-                                       timeout=timeout_s):
-                return None
-            frame, self._frame = self._frame, None
-            return frame
-
-
 def open_source(spec: str, **kwargs: object) -> Source:
     """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
     stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
@@ -296,7 +260,7 @@ def _open(spec: str, **kwargs: object) -> Source:
         raise SourceError(f"--fps sets the frame rate of an image folder; {spec} is not one "
                           "(a video, camera or bag carries its own times)")
     if spec == "synthetic" or spec.startswith("synthetic:"):
-        from looming.synthetic import ApproachScene, SyntheticSource
+        from looming.sources.synthetic import ApproachScene, SyntheticSource
 
         return SyntheticSource(ApproachScene(width=640, height=360, focal_px=320.0, z0_m=5.0,
                                              n_frames=60))

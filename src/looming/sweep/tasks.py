@@ -189,28 +189,11 @@ def evaluate(kind: str, path: str | list[str], config: Any, mode: str, **options
     roots: list[str | Path] = [path] if isinstance(path, str) else list(path)
     if kind == "collision":
         options = {"onsets": False, **options}  # a sweep keeps figures, not onset pictures
-    try:  # the evaluation registry (looming.eval.registry), where it exists
-        from looming.eval.registry import evaluate as registered
-    except ImportError:
-        registered = None
-    if registered is not None:
-        return registered(kind, roots if kind == "collision" else roots[0], config, m,
-                          **options)
-    if kind == "collision":
-        from looming.eval.collision import evaluate_collision
+    from looming.eval.registry import evaluate as registered
 
-        return evaluate_collision(roots, config, m, **options)
-    if len(roots) != 1:
+    if kind != "collision" and len(roots) != 1:
         raise LoomingError(f"eval {kind} takes one dataset at a time, got {len(roots)}")
-    if kind == "foreground":
-        from looming.eval.bgs import evaluate_foreground
-
-        return evaluate_foreground(roots[0], m.apply(config), **options)
-    if kind == "tracking":
-        from looming.eval.tracking import evaluate_tracking
-
-        return evaluate_tracking(roots[0], m.apply(config), **options)
-    raise LoomingError(f"unknown evaluation '{kind}'")
+    return registered(kind, roots if kind == "collision" else roots[0], config, m, **options)
 
 
 def _probe(task: dict[str, Any]) -> dict[str, Any]:
