@@ -8,6 +8,7 @@ import io
 import json
 import os
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -116,8 +117,23 @@ def test_jsonl_and_reserved_json_on_a_disk_that_is_full_to_the_byte(small_disk):
 # permissions, as nobody
 
 
+def closed_to_others(path: Path) -> Path | None:
+    """The first folder on ``path``'s way from ``/`` that other users may not enter, or None."""
+    for folder in reversed([path, *path.parents]):
+        if folder.is_dir() and not folder.stat().st_mode & stat.S_IXOTH:
+            return folder
+    return None
+
+
 def as_nobody(argv: list[str]) -> tuple[int, str]:
     """``main(argv)`` in a forked child running as nobody (uid 65534): (exit code, stderr)."""
+    import looming
+
+    for where in (Path.cwd(), Path(looming.__file__).parent, Path(cv2.__file__).parent):
+        closed = closed_to_others(where.resolve())
+        if closed is not None:
+            pytest.skip(f"the user nobody cannot enter {closed} (it holds {where}), so a "
+                        "permission test as nobody would fail for that reason instead")
     run_cli(["config", "show"])  # everything the child needs is imported before the fork
     read, write = os.pipe()
     pid = os.fork()
