@@ -334,6 +334,22 @@ class CourseConfig:
 
 
 @dataclass
+class SpaceConfig:
+    """The free space ahead per column: expansion of image strips (perception/space.py)."""
+
+    enabled: bool = param(False, "measure the expansion of vertical image strips and add them to "
+                          "the obstacles (free space per column; docs/simulator.md)")
+    columns: int = param(16, "strips across the frame", lo=2, hi=128)
+    rows: int = param(2, "cells in each strip, each measured on its own", lo=1, hi=32)
+    bottom: float = param(0.55, "the strips run from the frame's top to this fraction of its "
+                          "height (the ground below expands too)", unit="fraction", lo=0.1, hi=1.0)
+    baseline_s: float = param(0.5, "each strip is matched against the frame this long ago",
+                              unit="s", lo=0.05, hi=5.0)
+    min_score: float = param(0.6, "a strip's match must score at least this (TM_CCOEFF_NORMED)",
+                             lo=-1.0, hi=1.0)
+
+
+@dataclass
 class RiskConfig:
     """The contact clock: a per-frame collision risk for evaluation (control/clock.py)."""
 
@@ -495,6 +511,7 @@ class Config:
     proximity: ProximityConfig = field(default_factory=ProximityConfig)
     decision: DecisionConfig = field(default_factory=DecisionConfig)
     course: CourseConfig = field(default_factory=CourseConfig)
+    space: SpaceConfig = field(default_factory=SpaceConfig)
     risk: RiskConfig = field(default_factory=RiskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     tello: TelloConfig = field(default_factory=TelloConfig)

@@ -8,7 +8,7 @@ import pytest
 
 from looming.config import Config, DecisionConfig, build
 from looming.perception.decision import Controller, make_controller, sector_threat
-from looming.perception.gaps import GapController, column_threat, free_runs
+from looming.perception.gaps import GapController, column_threat, free_runs, unknown_columns
 from looming.types import Command, Obstacle, Threat
 
 W = 640  # px, 90 degrees: f = 320 px
@@ -110,3 +110,43 @@ def test_back_to_the_course_once_past_the_obstacle() -> None:
     _fly(c2, [], 0.3, 7.0)
     blocked_right = c2.decide(Threat(0.0, 0.0, 0.9), [], W, 7.0)
     assert blocked_right.velocity.vy_mps == 0.0
+
+
+def _cell(x0: int, x1: int, y: int, ttc_s: float, on_course: bool = False) -> Obstacle:
+    """A cell of the space stage: approaching when ``ttc_s`` is finite."""
+    return Obstacle(bbox_px=(x0, y, x1 - x0, 100), centre_px=((x0 + x1) / 2, y + 50),
+                    n_points=0, scale=1.2, score=0.9, approaching=math.isfinite(ttc_s),
+                    ttc_s=ttc_s, on_course=on_course, kind="column")
+
+
+def test_a_cell_beside_the_way_blocks_its_columns_and_an_unseen_column_is_no_gap() -> None:
+    # a parked car beside the way (off the course: no threat) still blocks a move to it
+    beside = [_cell(0, 160, 100, 2.0)]
+    assert column_threat(beside, W, 64).max() == 0.0
+    col = column_threat(beside, W, 64, ttc_threat_s=2.0)
+    assert col[:16].min() == pytest.approx(1.0) and col[16:].max() == 0.0
+    # the lower cells seen: left half measured clear, right half not measured at all
+    cells = [_cell(x, x + 40, 100, math.inf) for x in range(0, 320, 40)]
+    cells += [_cell(x, x + 40, 0, math.inf) for x in range(0, 640, 40)]  # upper cells only
+    unknown = unknown_columns(cells, W, 64)
+    assert not unknown[:32].any() and unknown[32:].all()
+    assert not unknown_columns([_ob(0, 100, 1.0)], W, 64).any()  # no cells: nothing unknown
+    # so with the centre blocked, the only way is to the left
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0)
+    c = GapController(cfg)
+    wall = [_ob(300, 340, 1.0), *cells]
+    shift = c.gap_shift(sector_threat(wall, W, cfg), wall, W)
+    assert shift is not None and shift > 0
+
+
+def test_a_chosen_gap_is_kept_when_its_side_looks_worse_on_the_way() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0)
+    c = GapController(cfg)
+    wall = [_ob(204, W, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(wall, W, cfg), wall, W, 0.0).command is Command.LEFT
+    # the gap's edge comes into the left sector: the thesis's rule would turn right
+    out = c.decide(Threat(0.9, 0.9, 0.1), [], W, 1 / 15)
+    assert out.command is Command.LEFT and out.velocity.vy_mps > 0
+    thesis = Controller(cfg)
+    thesis.decide(sector_threat(wall, W, cfg), wall, W, 0.0)
+    assert thesis.decide(Threat(0.9, 0.9, 0.1), [], W, 1 / 15).command is Command.RIGHT

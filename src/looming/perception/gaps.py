@@ -40,20 +40,51 @@ COLUMNS = 64  # columns of the free-space profile
 MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
 
 
-def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS
-                  ) -> np.ndarray:
-    """``(columns,)`` the largest threat of the obstacles whose box covers each column."""
+def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
+                  ttc_threat_s: float | None = None) -> np.ndarray:
+    """``(columns,)`` the largest threat of the obstacles whose box covers each column.
+
+    With ``ttc_threat_s``, a strip of the space stage (``kind = "column"``) off the course counts
+    with the threat of its own expansion (``ttc_threat_s / ttc``): the decision gives it none,
+    since the vehicle passes it flying straight, but it is what a sideways move would meet."""
     out = np.zeros(columns)
     scale = columns / max(1, width_px)
     for ob in obstacles:
-        if ob.threat <= 0:
+        threat = ob.threat
+        if (threat <= 0 and ttc_threat_s is not None and ob.kind == "column" and ob.approaching
+                and math.isfinite(ob.ttc_s) and ob.ttc_s > 0):
+            threat = min(1.0, ttc_threat_s / ob.ttc_s)
+        if threat <= 0:
             continue
         x, _, w, _ = ob.bbox_px
         a = max(0, int(math.floor(x * scale)))
         b = min(columns, int(math.ceil((x + w) * scale)))
         if b > a:
-            out[a:b] = np.maximum(out[a:b], ob.threat)
+            out[a:b] = np.maximum(out[a:b], threat)
     return out
+
+
+def unknown_columns(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS
+                    ) -> np.ndarray:
+    """``(columns,)`` the columns the space stage did not see: with its cells in the frame,
+    those whose lowest cell (the band about the horizon, where what the vehicle would hit at
+    its altitude is seen) was not measured. A plain hedge beyond the view's edge is not a way
+    past the end of the hedge in view. All ``False`` without cells (the stage off, or not
+    measuring while the vehicle moves sideways)."""
+    cells = [ob for ob in obstacles if ob.kind == "column"]
+    out = np.zeros(columns, bool)
+    if not cells:
+        return out
+    low = max(ob.bbox_px[1] + ob.bbox_px[3] for ob in cells)
+    seen = np.zeros(columns, bool)
+    scale = columns / max(1, width_px)
+    for ob in cells:
+        x, y, w, h = ob.bbox_px
+        if y + h >= low - 1:
+            a = max(0, int(math.floor(x * scale + 0.5)))
+            b = min(columns, int(math.floor((x + w) * scale + 0.5)))
+            seen[a:b] = True
+    return ~seen
 
 
 def free_runs(blocked: np.ndarray) -> list[tuple[int, int]]:
@@ -109,7 +140,7 @@ class GapController(Controller):
         """The sideways move (m, left positive) that puts the footprint in the cheapest gap at
         the obstacles' distance; 0 when the way ahead is free, ``None`` when no gap is seen."""
         c = self.cfg
-        col = column_threat(obstacles, width_px)
+        col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
         # a sector whose threat is more than its obstacles' (the lost-track cue) counts whole
         own = sector_threat(obstacles, width_px, c)
         extra = [t if t > o + 1e-6 else 0.0 for t, o in zip(
@@ -120,6 +151,7 @@ class GapController(Controller):
         c0 = width_px * (1.0 - c.centre_width) / 2.0
         floor = np.asarray(extra)[np.digitize(mid, [c0, width_px - c0])]
         blocked = np.maximum(col, floor) >= c.off_threshold
+        blocked |= unknown_columns(obstacles, width_px)
         if not blocked.any():
             return 0.0
         ang = np.arctan((width_px / 2.0 - edges) / self._focal_px(width_px))  # left positive
@@ -183,6 +215,13 @@ class GapController(Controller):
         self._no_gap = False
         out = super().decide(threat, obstacles, width_px, t_s)
         cmd = out.command
+        if (before in (Command.LEFT, Command.RIGHT) and cmd in (Command.LEFT, Command.RIGHT)
+                and cmd is not before and self._target_y is not None):
+            # the thesis's rule turns back when the side it moves to looks worse; with a gap
+            # chosen, what it sees there is the gap's edge: keep on toward the target
+            cmd = before
+            self.state = before
+            out = ControlOutput(before, self._velocity(before))
         if cmd is Command.STOP or (before is Command.FORWARD and self._no_gap
                                    and cmd in (Command.LEFT, Command.RIGHT)):
             return self._stop(t_s, obstacles)

@@ -7,7 +7,8 @@ table's ``enabled``):
     foreground (4.1) -> tracking of the previous frame's points (4.2) -> depth (4.4)
     -> features (4.2) inside the mask -> clustering (4.3), handed on to the next frame
     -> proximity: tracked points grouped as in Fig. 4.9, their expansion (4.5)
-    -> course: which obstacles lie on the collision course, and the window ahead -> decision
+    -> course: which obstacles lie on the collision course, and the window ahead
+    -> space (off by default): the expansion of image strips, added to the obstacles -> decision
 
 Timing, ``reset`` and the list of stages come from that list. The thesis's ablations are
 :class:`~looming.config.Mode` values that set the switches (``foreground.enabled``,
@@ -33,6 +34,7 @@ from looming.perception.depth import Depth, DepthResult
 from looming.perception.features import Features, FeaturesResult
 from looming.perception.foreground import Foreground, ForegroundResult
 from looming.perception.proximity import Proximity
+from looming.perception.space import Space
 from looming.perception.tracking import Tracking, TrackingResult
 from looming.types import FrameResult
 
@@ -40,7 +42,7 @@ log = logging.getLogger(__name__)
 
 #: the stages, in the order they run on each frame.
 STAGE_TYPES: tuple[type[Stage], ...] = (
-    Foreground, Tracking, Depth, Features, Clustering, Proximity, Course, Decision,
+    Foreground, Tracking, Depth, Features, Clustering, Proximity, Course, Space, Decision,
 )
 #: their names: the keys of ``FrameResult.timings_ms`` (with ``total``).
 STAGES = tuple(t.name for t in STAGE_TYPES)

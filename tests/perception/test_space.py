@@ -1,0 +1,105 @@
+"""The space stage: strips of the image expand about the FOE as the camera flies at them."""
+
+import math
+
+import cv2
+import numpy as np
+
+from looming import Config, Pipeline
+from looming.sources.synthetic import texture
+
+W, H, FPS = 320, 240, 15.0
+
+
+def _config(**space: object) -> Config:
+    cfg = Config()
+    cfg.space.enabled = True
+    cfg.decision.ttc_threat_s = 0.1  # the camera flies on whatever it sees (the zoom goes on)
+    for k, v in space.items():
+        setattr(cfg.space, k, v)
+    return cfg
+
+
+def _flight(z0_m: float = 8.0, speed_mps: float = 1.0, n: int = 40, plain_middle: bool = False):
+    """A camera flying at a wall ``z0_m`` away: the image zooms about the centre by
+    ``z0 / z(t)``. With ``plain_middle`` the wall is one grey level but for a band of texture
+    along its top (a plain wall's edge against what lies behind it)."""
+    wall = texture((H * 2, W * 2), seed=3, blob_px=8.0)
+    if plain_middle:  # textured only in the band that starts as the view's top quarter
+        band = (np.arange(2 * H) >= H // 2) & (np.arange(2 * H) < H * 3 // 4)
+        wall[~band, :] = 128
+    for i in range(n):
+        t = i / FPS
+        s = z0_m / (z0_m - speed_mps * t)
+        m = np.array([[s, 0, W / 2 - s * W], [0, s, H / 2 - s * H]], np.float32)
+        yield cv2.warpAffine(wall, m, (W, H), flags=cv2.INTER_LINEAR), t, z0_m - speed_mps * t
+
+
+def _columns(pipe: Pipeline, img: np.ndarray, t: float) -> list:
+    return [ob for ob in pipe.process(img, t).obstacles if ob.kind == "column"]
+
+
+def test_off_by_default_the_obstacles_are_those_of_the_other_stages() -> None:
+    pipe = Pipeline(Config())
+    for img, t, _ in _flight(n=12):
+        assert not _columns(pipe, img, t)
+
+
+def test_every_strip_measures_the_time_to_contact_of_the_wall_it_shows() -> None:
+    pipe = Pipeline(_config(columns=8, bottom=1.0))
+    errors, seen = [], 0
+    for img, t, z in _flight():
+        cols = _columns(pipe, img, t)
+        if t < 1.0:
+            continue
+        seen += len(cols)
+        for ob in cols:
+            assert ob.approaching, (t, ob)
+            errors.append(abs(ob.ttc_s - z) / z)
+    assert seen >= 8 * 20
+    assert float(np.median(errors)) < 0.25
+
+
+def test_beside_the_way_a_strip_is_off_the_course_unless_it_is_close() -> None:
+    # 90 degrees: f = W / 2; the strip at x = 80-120 px has its nearest edge 40 px from the
+    # centre, so at depth z its content lies z / 4 beside the line of flight: on the course
+    # (within the footprint, 0.6 m) below 2.4 m
+    pipe = Pipeline(_config(columns=8, bottom=1.0))
+    on_course: dict[int, list[bool]] = {}
+    for img, t, _z in _flight(z0_m=8.0, n=90):
+        for ob in _columns(pipe, img, t):
+            if ob.approaching:
+                on_course.setdefault(ob.bbox_px[0], []).append(ob.on_course)
+    centre = [x for x in on_course if x <= W / 2 < x + W / 8]
+    assert centre and all(all(on_course[x]) for x in centre)
+    assert not any(on_course[0])  # the outer strip: 3/4 of the depth beside, always passed
+    near = on_course[80]
+    assert not any(near[:10]) and any(near[-10:])  # far: passed; close, within the footprint: on it
+
+
+def test_a_plain_wall_is_measured_by_its_edge() -> None:
+    pipe = Pipeline(_config(columns=8, bottom=1.0))
+    found = []
+    for img, t, z in _flight(plain_middle=True):
+        for ob in _columns(pipe, img, t):
+            if t > 1.0 and ob.approaching and math.isfinite(ob.ttc_s):
+                found.append(abs(ob.ttc_s - z) / z)
+    assert len(found) > 40
+    assert float(np.median(found)) < 0.3
+
+
+def test_moving_sideways_nothing_is_measured() -> None:
+    cfg = _config(columns=8, bottom=1.0)
+    cfg.decision.ttc_threat_s = 60.0  # anything approaching is a full threat: it sidesteps
+    pipe = Pipeline(cfg)
+    counts, commands = [], []
+    for img, t, _z in _flight(n=60):
+        r = pipe.process(img, t)
+        counts.append(sum(ob.kind == "column" for ob in r.obstacles))
+        commands.append(r.control.command.value)
+    first = next(i for i, c in enumerate(commands) if c in ("left", "right", "stop"))
+    assert sum(counts[:first + 1]) > 0  # measured while flying forward
+    # a frame after 0.8 s of sideways commands (the baseline and the vehicle's lag): nothing
+    sideways = [i for i in range(13, len(commands))
+                if all(c in ("left", "right") for c in commands[i - 13:i])]
+    assert sideways and all(counts[i] == 0 for i in sideways)
