@@ -39,7 +39,10 @@ def test_the_source_keeps_its_layers(copy_of_the_source):
     ("perception/depth.py", "import looming.control.clock"),
     ("sources/base.py", "from looming.perception import pipeline"),
     ("config.py", "import looming._cli.main"),
-], ids=["perception-imports-control", "sources-imports-perception", "config-imports-cli"])
+    ("config.py", "import looming.vehicles.tello"),
+    ("vehicles/ros/ros2.py", "from looming.ros import node"),
+], ids=["perception-imports-control", "sources-imports-perception", "config-imports-cli",
+        "config-imports-an-adapter", "ros-vehicle-imports-the-node"])
 def test_an_import_that_goes_up_breaks_the_contract(copy_of_the_source, module, bad_import):
     path = copy_of_the_source / "looming" / module
     path.write_text(path.read_text() + f"\n{bad_import}  # noqa\n")

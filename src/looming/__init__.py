@@ -51,3 +51,21 @@ __all__ = [
     "Velocity",
 ]
 __version__ = "0.1.0"
+
+
+def _vehicle_sections() -> list[tuple[str, type]]:
+    from looming.vehicles.registry import config_sections
+
+    return config_sections()
+
+
+def _register_sections() -> None:
+    """The vehicle adapters' configuration tables, loaded when a configuration is first made.
+    Registered here, the package that holds every layer, because ``looming.config`` (the bottom
+    layer) must not import the adapters above it."""
+    from looming.config import add_sections
+
+    add_sections(_vehicle_sections)
+
+
+_register_sections()

@@ -5,6 +5,10 @@ metadata. This module is the single source of defaults for the library, for TOML
 (``--config``) and for command-line overrides (``--set stage.key=value``); ``looming config show``
 prints it. Unknown keys fail with the closest valid name.
 
+The stages' tables are :class:`Config`'s fields here; each vehicle adapter's table is defined beside
+its adapter and registered through :func:`add_sections`, so that a new adapter is one module and
+this one imports nothing above it (the layers in ``pyproject.toml``).
+
 Where the thesis fixes a value the description says so ("thesis 4.1"); where it does not, the
 description says what was chosen and why.
 """
@@ -14,6 +18,8 @@ from __future__ import annotations
 import dataclasses
 import enum
 import sys
+import threading
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
@@ -367,125 +373,11 @@ class SafetyConfig:
                                    unit="Hz", lo=1.0, hi=200.0)
 
 
-@dataclass
-class TelloConfig:
-    """DJI Tello / Tello EDU over the Tello SDK text protocol (``looming fly --vehicle tello``)."""
-
-    command_port: int = param(8889, "the drone's UDP command port (Tello SDK)", lo=1, hi=65535)
-    state_port: int = param(8890, "local UDP port for state; not 8890 sends 'port' (SDK 3.0)",
-                            lo=1, hi=65535)
-    video_port: int = param(11111, "local UDP port for H.264 video; not 11111 sends 'port' (SDK 3.0)",
-                            lo=1, hi=65535)
-    rc_full_scale_mps: float = param(
-        1.0, "speed that an rc stick of 100 stands for; m/s above it are clamped (measure yours)",
-        unit="m/s", lo=0.05, hi=10.0,
-    )
-    rc_full_scale_radps: float = param(1.75, "yaw rate that an rc yaw of 100 stands for",
-                                       unit="rad/s", lo=0.05, hi=10.0)
-    rc_rate_hz: float = param(20.0, "rc set-points re-sent at this rate (keep-alive: the Tello "
-                              "lands after 15 s without a command)", unit="Hz", lo=1.0, hi=50.0)
-    response_timeout_s: float = param(7.0, "wait this long for 'ok' to a command (takeoff)",
-                                      unit="s", lo=0.1, hi=60.0)
-    link_timeout_s: float = param(1.0, "link lost when no state packet arrived for this long",
-                                  unit="s", lo=0.1, hi=30.0)
-
-
-@dataclass
-class MavlinkConfig:
-    """PX4 / ArduPilot over MAVLink 2 (``looming fly --vehicle mavlink``)."""
-
-    autopilot: str = param("auto", "autopilot dialect of modes; auto = from the heartbeat",
-                           choices=("auto", "px4", "ardupilot"))
-    frame: str = param(
-        "auto", "frame of the velocity set-points; auto = body_offset_ned (ArduPilot) or "
-        "body_ned (PX4)", choices=("auto", "body_ned", "body_offset_ned"),
-    )
-    setpoint_rate_hz: float = param(
-        20.0, "velocity set-points streamed at this rate (ArduPilot drops a guided velocity "
-        "after 3 s, PX4 leaves offboard below 2 Hz)", unit="Hz", lo=10.0, hi=100.0,
-    )
-    takeoff_alt_m: float = param(1.5, "take-off height above home", unit="m", lo=0.3, hi=50.0)
-    takeoff_timeout_s: float = param(20.0, "give up the take-off after this long", unit="s",
-                                     lo=0.5, hi=120.0)
-    heartbeat_timeout_s: float = param(2.0, "link lost when no heartbeat arrived for this long",
-                                       unit="s", lo=0.2, hi=30.0)
-    ack_timeout_s: float = param(3.0, "wait this long for a COMMAND_ACK", unit="s",
-                                 lo=0.1, hi=30.0)
-    camera_hfov_deg: float = param(
-        80.0, "horizontal field of view of the camera, spread over the 72 OBSTACLE_DISTANCE "
-        "sectors", unit="deg", lo=10.0, hi=180.0,
-    )
-    obstacle_max_cm: int = param(1000, "OBSTACLE_DISTANCE max_distance; free sectors send "
-                                 "max + 1", unit="cm", lo=10, hi=60000)
-    obstacle_min_cm: int = param(20, "OBSTACLE_DISTANCE min_distance", unit="cm", lo=1,
-                                 hi=60000)
-
-
-@dataclass
-class ArdroneConfig:
-    """Parrot AR.Drone 2.0 over AT commands, navdata and PaVE video (``--vehicle ardrone``); its
-    m/s-to-tilt scale serves ardrone_autonomy (``ros1``) too."""
-
-    at_port: int = param(5556, "the drone's UDP port for AT commands", lo=1, hi=65535)
-    navdata_port: int = param(5554, "the drone's UDP navdata port", lo=1, hi=65535)
-    video_port: int = param(5555, "the drone's TCP video port (PaVE-framed H.264)", lo=1,
-                            hi=65535)
-    pcmd_rate_hz: float = param(30.0, "AT*PCMD re-sent at this rate (the SDK's 30 Hz)",
-                                unit="Hz", lo=5.0, hi=100.0)
-    full_tilt_mps: float = param(
-        2.0, "speed that a full tilt (PCMD or cmd_vel 1.0, euler_angle_max) stands for; chosen, "
-        "measure your drone", unit="m/s", lo=0.1, hi=10.0,
-    )
-    full_vz_mps: float = param(0.7, "climb rate of PCMD gaz 1.0 (control_vz_max 700 mm/s)",
-                               unit="m/s", lo=0.1, hi=2.0)
-    full_yaw_radps: float = param(1.75, "yaw rate of PCMD yaw 1.0 (control_yaw 100 deg/s)",
-                                  unit="rad/s", lo=0.1, hi=6.0)
-    navdata_timeout_s: float = param(1.0, "link lost when no navdata arrived for this long",
-                                     unit="s", lo=0.1, hi=30.0)
-    takeoff_timeout_s: float = param(8.0, "give up the take-off when navdata does not say "
-                                     "flying within this long", unit="s", lo=0.5, hi=60.0)
-
-
-@dataclass
-class Ros2Config:
-    """ROS 2 topics and limits (``looming ros2``, ``looming fly --vehicle ros2``)."""
-
-    image_topic: str = param("/camera/image_raw", "camera topic, sensor-data QoS (best effort)")
-    compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
-    cmd_topic: str = param("cmd_vel", "geometry_msgs/Twist out: body FLU, m/s and rad/s")
-    takeoff_topic: str = param("takeoff", "std_msgs/Empty take-off topic ('' = none)")
-    land_topic: str = param("land", "std_msgs/Empty land topic ('' = none)")
-    emergency_topic: str = param("emergency", "std_msgs/Empty motor-cut topic ('' = none)")
-    obstacles_topic: str = param("looming/obstacles",
-                                 "std_msgs/String JSON of each frame's result ('' = none)")
-    node_name: str = param("looming", "ROS node name")
-    max_speed_mps: float = param(2.0, "horizontal speed limit of the Twist sent", unit="m/s",
-                                 lo=0.0, hi=30.0)
-    max_vz_mps: float = param(1.0, "vertical speed limit of the Twist sent", unit="m/s",
-                              lo=0.0, hi=10.0)
-    max_yaw_rate_radps: float = param(1.0, "yaw rate limit of the Twist sent", unit="rad/s",
-                                      lo=0.0, hi=10.0)
-
-
-@dataclass
-class Ros1Config:
-    """ROS 1 topics for ardrone_autonomy (``looming ros1``, ``--vehicle ros1``); the cmd_vel scale
-    is the AR.Drone's, ``[ardrone]``."""
-
-    image_topic: str = param("/ardrone/front/image_raw", "camera topic (ardrone_autonomy's front)")
-    compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
-    cmd_topic: str = param("/cmd_vel", "geometry_msgs/Twist out, as ardrone_autonomy fractions")
-    takeoff_topic: str = param("/ardrone/takeoff", "std_msgs/Empty take-off topic ('' = none)")
-    land_topic: str = param("/ardrone/land", "std_msgs/Empty land topic ('' = none)")
-    reset_topic: str = param("/ardrone/reset", "std_msgs/Empty emergency toggle ('' = none)")
-    obstacles_topic: str = param("/looming/obstacles",
-                                 "std_msgs/String JSON of each frame's result ('' = none)")
-    node_name: str = param("looming", "ROS node name")
-
-
-@dataclass
+@dataclass(eq=False)
 class Config:
-    """The whole configuration, one table per stage."""
+    """The whole configuration, one table per stage; each vehicle adapter's table (``tello``,
+    ``mavlink``, ...) is registered beside its adapter (:func:`add_sections`) and read the same way
+    (``cfg.tello``)."""
 
     foreground: ForegroundConfig = field(default_factory=ForegroundConfig)
     features: FeaturesConfig = field(default_factory=FeaturesConfig)
@@ -497,11 +389,30 @@ class Config:
     course: CourseConfig = field(default_factory=CourseConfig)
     risk: RiskConfig = field(default_factory=RiskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
-    tello: TelloConfig = field(default_factory=TelloConfig)
-    mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)
-    ardrone: ArdroneConfig = field(default_factory=ArdroneConfig)
-    ros2: Ros2Config = field(default_factory=Ros2Config)
-    ros1: Ros1Config = field(default_factory=Ros1Config)
+
+    def __post_init__(self) -> None:
+        for name, cls in registered_sections().items():
+            self.__dict__.setdefault(name, cls())
+
+    def __getattr__(self, name: str) -> Any:
+        """A registered table (``cfg.tello``): only called for one this object does not hold yet
+        (its provider came later)."""
+        if name.startswith("_"):  # copy, pickle and friends probing an object being made
+            raise AttributeError(name)
+        registered = registered_sections()
+        if name not in registered:
+            tables = [f.name for f in dataclasses.fields(self)] + list(registered)
+            raise AttributeError(f"the configuration has no table '{name}'{suggest(name, tables)}")
+        self.__dict__[name] = section = registered[name]()
+        return section
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Config):
+            return NotImplemented
+        return _sections(self) == _sections(other)
+
+    def __repr__(self) -> str:
+        return f"Config({', '.join(f'{n}={s!r}' for n, s in _sections(self))})"
 
     def validate(self) -> Config:
         """Check every value against its schema; raise :class:`ConfigError` naming the key."""
@@ -520,6 +431,62 @@ class Config:
 
     def copy(self) -> Config:
         return from_dict(to_dict(self))
+
+
+# ---------------------------------------------------------------------------------------------
+# tables registered from outside: each vehicle adapter's lives beside its adapter
+
+#: a function returning ``(table name, section dataclass)`` pairs, in the order to list them.
+SectionProvider = Callable[[], Iterable[tuple[str, type]]]
+
+_providers: list[SectionProvider] = []
+_registered: dict[str, type] | None = None
+_loading = False
+_lock = threading.RLock()
+
+
+def add_sections(provider: SectionProvider) -> None:
+    """Register more configuration tables: ``provider()`` returns ``(name, dataclass)`` pairs,
+    the dataclasses' fields made with :func:`looming.bounds.param`. It is called once, when the
+    tables are first needed (a :class:`Config` is made, a file is loaded), so registering imports
+    nothing. ``looming/__init__.py`` registers the vehicle adapters'
+    (:func:`looming.vehicles.registry.config_sections`); this module imports nothing above it.
+    """
+    global _registered
+    _providers.append(provider)
+    _registered = None
+
+
+def registered_sections() -> dict[str, type]:
+    """The registered tables, name -> section dataclass, in the order of their providers (after
+    :class:`Config`'s own fields in :func:`to_toml`, :func:`describe` and :func:`keys`)."""
+    global _registered, _loading
+    registered = _registered
+    if registered is not None:
+        return registered
+    with _lock:  # another thread waits for the first one's tables
+        if _registered is not None:
+            return _registered
+        if _loading:  # this thread, from inside a provider
+            raise RuntimeError("a configuration table's module made a Config while the tables "
+                               "were loading: make it in a function instead")
+        _loading = True
+        try:
+            found: dict[str, type] = {}
+            own = {f.name for f in dataclasses.fields(Config)}
+            for provider in _providers:
+                for name, cls in provider():
+                    if not dataclasses.is_dataclass(cls):
+                        raise TypeError(f"schema error: the configuration table '{name}' is not "
+                                        f"a dataclass: {cls!r}")
+                    if name in own or found.get(name, cls) is not cls:
+                        raise TypeError(f"schema error: two configuration tables are named "
+                                        f"'{name}'")
+                    found[name] = cls
+            _registered = found
+        finally:
+            _loading = False
+        return found
 
 
 class Mode(str, enum.Enum):
@@ -557,7 +524,9 @@ class Mode(str, enum.Enum):
 
 
 def _sections(cfg: Config) -> list[tuple[str, Any]]:
-    return [(f.name, getattr(cfg, f.name)) for f in dataclasses.fields(cfg)]
+    """``(name, section)`` of every table: :class:`Config`'s fields, then the registered ones."""
+    return [(f.name, getattr(cfg, f.name)) for f in dataclasses.fields(cfg)] + [
+        (name, getattr(cfg, name)) for name in registered_sections()]
 
 
 def to_dict(cfg: Config) -> dict[str, dict[str, Any]]:
@@ -589,8 +558,10 @@ def _coerce(key: str, value: Any, typ: Any) -> Any:
 def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
     """A validated config from nested ``{stage: {key: value}}``, on top of ``base``."""
     src = base if base is not None else Config()
-    cfg = Config(**{name: dataclasses.replace(s) for name, s in _sections(src)})
-    sections = dict(_sections(cfg))
+    sections = {name: dataclasses.replace(s) for name, s in _sections(src)}
+    own = {f.name for f in dataclasses.fields(Config)}
+    cfg = Config(**{name: s for name, s in sections.items() if name in own})
+    cfg.__dict__.update({name: s for name, s in sections.items() if name not in own})
     for name, values in data.items():
         if name not in sections:
             raise ConfigError(f"unknown configuration table '{name}'{_suggest(name, list(sections))}")

@@ -19,9 +19,10 @@ import time
 import numpy as np
 import pytest
 
-from looming.config import Config, Ros1Config
+from looming.config import Config
 from looming.types import Velocity
 from looming.vehicles.ardrone import tilt_fractions
+from looming.vehicles.ros.ros1 import Ros1Config
 
 from .rosutil import MODE, ROS1_MASTER_PORT
 
@@ -220,7 +221,7 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
     node of this process): fractions on /cmd_vel, takeoff / land / reset, and the front camera
     as its video source. Runs after the flight (``flight``), as rospy has one node a process."""
     from looming.errors import LoomingError
-    from looming.vehicles.ros1 import Ros1Vehicle
+    from looming.vehicles.ros.ros1 import Ros1Vehicle
 
     cfg = Config().ros1
     got: dict[str, list] = {"cmd": [], "takeoff": [], "land": [], "reset": []}
@@ -247,7 +248,7 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
 
     try:
         vehicle.connect()
-        until(lambda: all(vehicle.link._pubs[k].get_num_connections() > 0
+        until(lambda: all(vehicle.link.publishers[k].get_num_connections() > 0
                           for k in ("takeoff", "land", "reset")), "the subscribers")
         until(lambda: camera.get_num_connections() > 0, "the camera subscription")
         assert vehicle.state().link_ok

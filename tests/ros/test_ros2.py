@@ -218,10 +218,9 @@ def test_stale_camera_gives_hover_then_land_never_forward(flight):
 def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
     """``Ros2Vehicle`` against a plain rclpy "driver": commands arrive clamped, the camera topic
     is its video source, and without a driver connect fails with one sentence."""
-    from looming.config import Ros2Config
     from looming.errors import LoomingError
     from looming.types import Velocity
-    from looming.vehicles.ros2 import Ros2Vehicle
+    from looming.vehicles.ros.ros2 import Ros2Config, Ros2Vehicle
 
     cfg = Ros2Config(image_topic="camera", cmd_topic="cmd_vel", takeoff_topic="takeoff",
                      land_topic="land", emergency_topic="emergency", node_name="looming_vehicle")

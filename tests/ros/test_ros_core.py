@@ -11,10 +11,10 @@ import pytest
 
 from looming.config import Config
 from looming.errors import SourceError
-from looming.ros.base import RosImageSource
 from looming.sources.ros_image import decode_image, encode_image
 from looming.types import Velocity
 from looming.vehicles.ardrone import tilt_fractions
+from looming.vehicles.ros.base import RosImageSource
 
 
 def test_decode_handles_row_padding_and_rejects_bad_messages():

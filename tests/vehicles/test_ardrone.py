@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from peerkit import encode_h264, read_clip, texture_frames, wait_until
 
-from looming.config import ArdroneConfig
 from looming.types import Velocity
 from looming.vehicles.ardrone import (
     REF_BASE,
+    ArdroneConfig,
     ArdroneVehicle,
     float_bits,
     parse_navdata,

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from peerkit import wait_until
 
-from looming.config import MavlinkConfig
 from looming.types import Obstacle, Velocity
+from looming.vehicles.mavlink import MavlinkConfig
 from looming.vehicles.obstacle_distance import obstacle_distances_cm
 
 AUTOPILOTS = ["px4", "ardupilot"]

@@ -10,9 +10,14 @@ import numpy as np
 import pytest
 from peerkit import encode_h264, read_clip, texture_frames, wait_until
 
-from looming.config import TelloConfig
 from looming.types import Velocity
-from looming.vehicles.tello import TelloVehicle, parse_address, parse_state, rc_values
+from looming.vehicles.tello import (
+    TelloConfig,
+    TelloVehicle,
+    parse_address,
+    parse_state,
+    rc_values,
+)
 
 
 @pytest.mark.parametrize(

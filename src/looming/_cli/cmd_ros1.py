@@ -23,7 +23,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from looming.ros.ros1_node import Ros1Node
+    from looming.ros.node import Ros1Node
 
     cfg, mode = config_with_options(args, "ros1")
     node = Ros1Node(cfg, mode, takeoff=args.takeoff, reset_first=args.reset_first)

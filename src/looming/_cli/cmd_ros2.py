@@ -23,7 +23,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from looming.ros.ros2_node import Ros2Node
+    from looming.ros.node import Ros2Node
 
     cfg, mode = config_with_options(args, "ros2")
     node = Ros2Node(cfg, mode, takeoff=args.takeoff, domain_id=args.domain_id)

@@ -1,6 +1,7 @@
-"""A looming ROS node (``looming ros2``, ``looming ros1``): a ROS vehicle and its camera topic
-flown by the one flight loop (:class:`looming.flight.loop.FlightLoop`), exactly as ``looming fly
---vehicle ros2|ros1`` flies them. Each processed frame's record is published on the obstacles
+"""A looming ROS node (``looming ros2``, ``looming ros1``): a ROS vehicle
+(:mod:`looming.vehicles.ros`) and its camera topic flown by the one flight loop
+(:class:`looming.flight.loop.FlightLoop`), exactly as ``looming fly --vehicle ros2|ros1`` flies
+them. Each processed frame's record is published on the obstacles
 topic (an observer of the loop).
 
 What differs from ``looming fly`` is when the flight starts: a node usually starts before its
@@ -17,7 +18,7 @@ from typing import Any
 from looming.config import Config, Mode
 from looming.flight.loop import FlightLoop, FrameEvent
 from looming.perception.pipeline import Pipeline
-from looming.ros.base import RosVehicle
+from looming.vehicles.ros.base import RosVehicle
 
 log = logging.getLogger(__name__)
 
@@ -70,3 +71,46 @@ class RosNode:
         finally:
             self.vehicle.close()
         return self.summary
+
+
+class Ros2Node(RosNode):
+    """The looming avoidance node for ROS 2: the flight loop flying a
+    :class:`~looming.vehicles.ros.ros2.Ros2Vehicle` (its topics as configured, no namespace).
+
+    Args:
+        config: looming configuration (``ros2`` topics; ``safety`` and ``decision`` limits).
+        mode: pipeline mode.
+        takeoff: publish a takeoff when the first frame arrives.
+        domain_id: ROS domain, default from ``ROS_DOMAIN_ID``.
+    """
+
+    def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
+                 takeoff: bool = False, domain_id: int | None = None) -> None:
+        from looming.vehicles.ros.ros2 import Ros2Vehicle
+
+        config = (config or Config()).validate()
+        vehicle = Ros2Vehicle("", config.ros2, domain_id=domain_id, connect_timeout_s=0.0,
+                              wait_first=True)
+        super().__init__(vehicle, config, mode, takeoff=takeoff, name="ros2")
+
+
+class Ros1Node(RosNode):
+    """The looming avoidance node for ROS 1 / ardrone_autonomy: the flight loop flying a
+    :class:`~looming.vehicles.ros.ros1.Ros1Vehicle`.
+
+    Args:
+        config: looming configuration (``ros1`` topics, ``ardrone`` scale; ``safety`` and
+            ``decision`` limits).
+        mode: pipeline mode.
+        takeoff: publish a takeoff when the first frame arrives.
+        reset_first: publish a reset (clears an emergency state) before that takeoff.
+    """
+
+    def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
+                 takeoff: bool = False, reset_first: bool = False) -> None:
+        from looming.vehicles.ros.ros1 import Ros1Vehicle
+
+        config = (config or Config()).validate()
+        vehicle = Ros1Vehicle("", config.ros1, config.ardrone, connect_timeout_s=0.0,
+                              wait_first=True, reset_first=reset_first)
+        super().__init__(vehicle, config, mode, takeoff=takeoff, name="ros1")

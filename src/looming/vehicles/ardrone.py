@@ -33,7 +33,7 @@ import threading
 import time
 from dataclasses import dataclass
 
-from looming.config import ArdroneConfig
+from looming.bounds import param
 from looming.errors import LoomingError, require
 from looming.sources.base import Source
 from looming.types import Velocity
@@ -59,6 +59,31 @@ COMWDG_PERIOD_S = 0.5
 NAVDATA_KEEPALIVE_S = 1.0
 
 
+@dataclass
+class ArdroneConfig:
+    """Parrot AR.Drone 2.0 over AT commands, navdata and PaVE video (``--vehicle ardrone``); its
+    m/s-to-tilt scale serves ardrone_autonomy (``ros1``) too."""
+
+    at_port: int = param(5556, "the drone's UDP port for AT commands", lo=1, hi=65535)
+    navdata_port: int = param(5554, "the drone's UDP navdata port", lo=1, hi=65535)
+    video_port: int = param(5555, "the drone's TCP video port (PaVE-framed H.264)", lo=1,
+                            hi=65535)
+    pcmd_rate_hz: float = param(30.0, "AT*PCMD re-sent at this rate (the SDK's 30 Hz)",
+                                unit="Hz", lo=5.0, hi=100.0)
+    full_tilt_mps: float = param(
+        2.0, "speed that a full tilt (PCMD or cmd_vel 1.0, euler_angle_max) stands for; chosen, "
+        "measure your drone", unit="m/s", lo=0.1, hi=10.0,
+    )
+    full_vz_mps: float = param(0.7, "climb rate of PCMD gaz 1.0 (control_vz_max 700 mm/s)",
+                               unit="m/s", lo=0.1, hi=2.0)
+    full_yaw_radps: float = param(1.75, "yaw rate of PCMD yaw 1.0 (control_yaw 100 deg/s)",
+                                  unit="rad/s", lo=0.1, hi=6.0)
+    navdata_timeout_s: float = param(1.0, "link lost when no navdata arrived for this long",
+                                     unit="s", lo=0.1, hi=30.0)
+    takeoff_timeout_s: float = param(8.0, "give up the take-off when navdata does not say "
+                                     "flying within this long", unit="s", lo=0.5, hi=60.0)
+
+
 def float_bits(x: float) -> int:
     """The AT-command encoding of a float: the int32 with the same IEEE-754 bits."""
     return int(struct.unpack("<i", struct.pack("<f", x))[0])
@@ -68,7 +93,7 @@ def tilt_fractions(v: Velocity, cfg: ArdroneConfig) -> tuple[float, float, float
     """A FLU body velocity as AR.Drone command fractions in [-1, 1]: ``(forward, left, up,
     yaw left)``, each a share of the drone's limit (``cfg.full_tilt_mps``, ``full_vz_mps``,
     ``full_yaw_radps``). The one m/s-to-tilt conversion of the AR.Drone (AT*PCMD here, and
-    ardrone_autonomy's ``cmd_vel`` in :mod:`looming.vehicles.ros1`).
+    ardrone_autonomy's ``cmd_vel`` in :mod:`looming.vehicles.ros.ros1_link`).
 
     Beyond a full tilt the horizontal pair is scaled down together, so the drone still flies in
     the commanded direction (clamping each axis would turn a sidestep of an obstacle toward it).
@@ -141,6 +166,7 @@ class ArdroneVehicle(LinkedVehicle):
     """An AR.Drone 2.0 at ``address`` (its IP, default ``192.168.1.1``; ports from the config)."""
 
     name = "ardrone"
+    CONFIG = ArdroneConfig
     has_camera = True
     #: wait this long for the first navdata on connect, s.
     CONNECT_TIMEOUT_S = 3.0

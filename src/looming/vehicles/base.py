@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
+from typing import ClassVar
 
 from looming.sources.base import Source
 from looming.types import Obstacle, Velocity
@@ -44,6 +45,8 @@ class Vehicle(abc.ABC):
     name: str = "vehicle"
     #: the vehicle streams its own camera (:meth:`video_source`).
     has_camera: bool = False
+    #: the dataclass of its configuration table (:mod:`looming.vehicles.registry`); ``None``: none.
+    CONFIG: ClassVar[type | None] = None
 
     @abc.abstractmethod
     def connect(self) -> None:

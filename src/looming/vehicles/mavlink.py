@@ -24,9 +24,10 @@ import logging
 import math
 import os
 import time
+from dataclasses import dataclass
 from typing import Any
 
-from looming.config import MavlinkConfig
+from looming.bounds import param
 from looming.errors import LoomingError, require
 from looming.types import Obstacle
 from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
@@ -60,6 +61,37 @@ CONNECT_TIMEOUT_S = 10.0
 PX4_PRESTREAM_S = 0.5
 
 
+@dataclass
+class MavlinkConfig:
+    """PX4 / ArduPilot over MAVLink 2 (``looming fly --vehicle mavlink``)."""
+
+    autopilot: str = param("auto", "autopilot dialect of modes; auto = from the heartbeat",
+                           choices=("auto", "px4", "ardupilot"))
+    frame: str = param(
+        "auto", "frame of the velocity set-points; auto = body_offset_ned (ArduPilot) or "
+        "body_ned (PX4)", choices=("auto", "body_ned", "body_offset_ned"),
+    )
+    setpoint_rate_hz: float = param(
+        20.0, "velocity set-points streamed at this rate (ArduPilot drops a guided velocity "
+        "after 3 s, PX4 leaves offboard below 2 Hz)", unit="Hz", lo=10.0, hi=100.0,
+    )
+    takeoff_alt_m: float = param(1.5, "take-off height above home", unit="m", lo=0.3, hi=50.0)
+    takeoff_timeout_s: float = param(20.0, "give up the take-off after this long", unit="s",
+                                     lo=0.5, hi=120.0)
+    heartbeat_timeout_s: float = param(2.0, "link lost when no heartbeat arrived for this long",
+                                       unit="s", lo=0.2, hi=30.0)
+    ack_timeout_s: float = param(3.0, "wait this long for a COMMAND_ACK", unit="s",
+                                 lo=0.1, hi=30.0)
+    camera_hfov_deg: float = param(
+        80.0, "horizontal field of view of the camera, spread over the 72 OBSTACLE_DISTANCE "
+        "sectors", unit="deg", lo=10.0, hi=180.0,
+    )
+    obstacle_max_cm: int = param(1000, "OBSTACLE_DISTANCE max_distance; free sectors send "
+                                 "max + 1", unit="cm", lo=10, hi=60000)
+    obstacle_min_cm: int = param(20, "OBSTACLE_DISTANCE min_distance", unit="cm", lo=1,
+                                 hi=60000)
+
+
 def mode_name(autopilot: int, custom_mode: int) -> str:
     """The flight mode's name from a HEARTBEAT's ``custom_mode``."""
     if autopilot == AUTOPILOT_PX4:
@@ -83,6 +115,7 @@ class MavlinkVehicle(LinkedVehicle):
     """A PX4 or ArduPilot vehicle at a pymavlink connection string."""
 
     name = "mavlink"
+    CONFIG = MavlinkConfig
 
     def __init__(self, address: str = "udpin:0.0.0.0:14540",
                  config: MavlinkConfig | None = None) -> None:

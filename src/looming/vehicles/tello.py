@@ -29,8 +29,9 @@ import select
 import socket
 import threading
 import time
+from dataclasses import dataclass
 
-from looming.config import TelloConfig
+from looming.bounds import param
 from looming.errors import LoomingError, require
 from looming.sources.base import Source
 from looming.types import Velocity
@@ -45,6 +46,29 @@ DEFAULT_STATE_PORT = 8890
 DEFAULT_VIDEO_PORT = 11111
 #: the Tello's video datagrams are at most this long; reads use a larger buffer.
 VIDEO_DATAGRAM_BYTES = 2048
+
+
+@dataclass
+class TelloConfig:
+    """DJI Tello / Tello EDU over the Tello SDK text protocol (``looming fly --vehicle tello``)."""
+
+    command_port: int = param(8889, "the drone's UDP command port (Tello SDK)", lo=1, hi=65535)
+    state_port: int = param(8890, "local UDP port for state; not 8890 sends 'port' (SDK 3.0)",
+                            lo=1, hi=65535)
+    video_port: int = param(11111, "local UDP port for H.264 video; not 11111 sends 'port' (SDK 3.0)",
+                            lo=1, hi=65535)
+    rc_full_scale_mps: float = param(
+        1.0, "speed that an rc stick of 100 stands for; m/s above it are clamped (measure yours)",
+        unit="m/s", lo=0.05, hi=10.0,
+    )
+    rc_full_scale_radps: float = param(1.75, "yaw rate that an rc yaw of 100 stands for",
+                                       unit="rad/s", lo=0.05, hi=10.0)
+    rc_rate_hz: float = param(20.0, "rc set-points re-sent at this rate (keep-alive: the Tello "
+                              "lands after 15 s without a command)", unit="Hz", lo=1.0, hi=50.0)
+    response_timeout_s: float = param(7.0, "wait this long for 'ok' to a command (takeoff)",
+                                      unit="s", lo=0.1, hi=60.0)
+    link_timeout_s: float = param(1.0, "link lost when no state packet arrived for this long",
+                                  unit="s", lo=0.1, hi=30.0)
 
 
 def parse_address(address: str, default_port: int) -> tuple[str, int]:
@@ -88,6 +112,7 @@ class TelloVehicle(LinkedVehicle):
     """A Tello at ``address`` (``HOST[:PORT]``, default ``192.168.10.1:8889``)."""
 
     name = "tello"
+    CONFIG = TelloConfig
     has_camera = True
     #: tries of the first ``command`` (UDP may drop it), and the wait for each, s.
     CONNECT_RETRIES = 3

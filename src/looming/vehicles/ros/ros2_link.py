@@ -10,7 +10,9 @@
 
 Every node owns its own rclpy context and executor thread, so several can live in one process
 (a test, ``looming fly --vehicle ros2``). Discovery follows the usual environment variables
-(``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_LOCALHOST_ONLY``).
+(``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_LOCALHOST_ONLY``). Imported when
+a :class:`~looming.vehicles.ros.ros2.Ros2Vehicle` is made, not before: rclpy itself only when the
+link opens.
 """
 
 from __future__ import annotations
@@ -22,12 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from looming.config import Config, Mode, Ros2Config
 from looming.errors import LoomingError
-from looming.ros.base import RosLink
-from looming.ros.node import RosNode
 from looming.sources.ros_image import decode_compressed, decode_image, stamp_to_s
 from looming.types import Velocity
+from looming.vehicles.ros.base import RosLink
+from looming.vehicles.ros.ros2 import Ros2Config
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +96,6 @@ class Ros2Link(RosLink):
         self._executor: Any = None
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
-        self._pubs: dict[str, Any] = {}
 
     def open(self) -> None:
         rclpy = _rclpy()
@@ -105,7 +105,7 @@ class Ros2Link(RosLink):
         from sensor_msgs.msg import CompressedImage, Image
         from std_msgs.msg import Empty, String
 
-        self._Twist, self._Empty, self._String = Twist, Empty, String
+        self.Twist, self.Empty, self.String = Twist, Empty, String
         self._context = rclpy.Context()
         try:
             rclpy.init(context=self._context, domain_id=self.domain_id,
@@ -118,7 +118,8 @@ class Ros2Link(RosLink):
         try:
             for key, topic in self.topics.items():
                 if topic:
-                    self._pubs[key] = self.node.create_publisher(types.get(key, Empty), topic, 10)
+                    self.publishers[key] = self.node.create_publisher(types.get(key, Empty),
+                                                                      topic, 10)
             if self.image_topic and self.on_image is not None:
                 msg_type = CompressedImage if self.compressed else Image
                 self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
@@ -154,22 +155,9 @@ class Ros2Link(RosLink):
         v = velocity.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
         return (v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps)
 
-    def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None:
-        msg = self._Twist()
-        msg.linear.x, msg.linear.y, msg.linear.z = linear
-        msg.angular.z = angular_z
-        self._pubs["cmd"].publish(msg)
-
-    def _publish_empty(self, key: str) -> None:
-        if key in self._pubs:
-            self._pubs[key].publish(self._Empty())
-
-    def _publish_string(self, key: str, data: str) -> None:
-        if key in self._pubs:
-            self._pubs[key].publish(self._String(data=data))
-
     def cmd_subscribers(self) -> int:
-        return int(self._pubs["cmd"].get_subscription_count()) if "cmd" in self._pubs else 0
+        cmd = self.publishers.get("cmd")
+        return int(cmd.get_subscription_count()) if cmd is not None else 0
 
     def cmd_topic_name(self) -> str:
         return str(self.node.resolve_topic_name(self.cfg.cmd_topic)) if self.node else \
@@ -191,23 +179,3 @@ class Ros2Link(RosLink):
             if context.ok():
                 context.try_shutdown()
 
-
-class Ros2Node(RosNode):
-    """The looming avoidance node for ROS 2: the flight loop flying a
-    :class:`~looming.vehicles.ros2.Ros2Vehicle` (its topics as configured, no namespace).
-
-    Args:
-        config: looming configuration (``ros2`` topics; ``safety`` and ``decision`` limits).
-        mode: pipeline mode.
-        takeoff: publish a takeoff when the first frame arrives.
-        domain_id: ROS domain, default from ``ROS_DOMAIN_ID``.
-    """
-
-    def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
-                 takeoff: bool = False, domain_id: int | None = None) -> None:
-        from looming.vehicles.ros2 import Ros2Vehicle
-
-        config = (config or Config()).validate()
-        vehicle = Ros2Vehicle("", config.ros2, domain_id=domain_id, connect_timeout_s=0.0,
-                              wait_first=True)
-        super().__init__(vehicle, config, mode, takeoff=takeoff, name="ros2")

@@ -10,6 +10,8 @@
 
 rospy allows one node per process: :func:`ensure_node` starts it once and every
 :class:`Ros1Link` of the process shares it. The master is found through ``ROS_MASTER_URI``.
+Imported when a :class:`~looming.vehicles.ros.ros1.Ros1Vehicle` is made, not before: rospy
+itself only when the link opens.
 """
 
 from __future__ import annotations
@@ -22,13 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from looming.config import ArdroneConfig, Config, Mode, Ros1Config
 from looming.errors import LoomingError
-from looming.ros.base import RosLink
-from looming.ros.node import RosNode
 from looming.sources.ros_image import decode_compressed, decode_image, stamp_to_s
 from looming.types import Velocity
-from looming.vehicles.ardrone import tilt_fractions
+from looming.vehicles.ardrone import ArdroneConfig, tilt_fractions
+from looming.vehicles.ros.base import RosLink
+from looming.vehicles.ros.ros1 import Ros1Config
 
 log = logging.getLogger(__name__)
 
@@ -99,7 +100,6 @@ class Ros1Link(RosLink):
         self.cfg = cfg
         self.ardrone = ardrone or ArdroneConfig()
         self.node_name = cfg.node_name
-        self._pubs: dict[str, Any] = {}
         self._subs: list[Any] = []
 
     def open(self) -> None:
@@ -108,7 +108,7 @@ class Ros1Link(RosLink):
         from sensor_msgs.msg import CompressedImage, Image
         from std_msgs.msg import Empty, String
 
-        self._Twist, self._Empty, self._String = Twist, Empty, String
+        self.Twist, self.Empty, self.String = Twist, Empty, String
         import rosgraph.names
 
         for topic in [*self.topics.values(), self.image_topic]:
@@ -119,7 +119,8 @@ class Ros1Link(RosLink):
         try:
             for key, topic in self.topics.items():
                 if topic:
-                    self._pubs[key] = rospy.Publisher(topic, types.get(key, Empty), queue_size=1)
+                    self.publishers[key] = rospy.Publisher(topic, types.get(key, Empty),
+                                                           queue_size=1)
             if self.image_topic and self.on_image is not None:
                 msg_type = CompressedImage if self.compressed else Image
                 self._subs.append(rospy.Subscriber(self.image_topic, msg_type, self._image_cb,
@@ -145,20 +146,6 @@ class Ros1Link(RosLink):
         """ardrone_autonomy's fractions: ``(forward, left, up, yaw left)`` in [-1, 1]."""
         return tilt_fractions(velocity, self.ardrone)
 
-    def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None:
-        msg = self._Twist()
-        msg.linear.x, msg.linear.y, msg.linear.z = linear
-        msg.angular.z = angular_z
-        self._pubs["cmd"].publish(msg)
-
-    def _publish_empty(self, key: str) -> None:
-        if key in self._pubs:
-            self._pubs[key].publish(self._Empty())
-
-    def _publish_string(self, key: str, data: str) -> None:
-        if key in self._pubs:
-            self._pubs[key].publish(self._String(data=data))
-
     def reset(self) -> None:
         """ardrone_autonomy's emergency toggle: cuts the motors in flight, clears an emergency
         state on the ground."""
@@ -166,7 +153,8 @@ class Ros1Link(RosLink):
 
     def cmd_subscribers(self) -> int:
         """Connections on the cmd topic (ardrone_autonomy, when it runs)."""
-        return int(self._pubs["cmd"].get_num_connections()) if "cmd" in self._pubs else 0
+        cmd = self.publishers.get("cmd")
+        return int(cmd.get_num_connections()) if cmd is not None else 0
 
     def cmd_topic_name(self) -> str:
         return self.cfg.cmd_topic
@@ -174,28 +162,7 @@ class Ros1Link(RosLink):
     def close(self) -> None:
         for sub in self._subs:
             sub.unregister()
-        for pub in self._pubs.values():
+        for pub in self.publishers.values():
             pub.unregister()
-        self._subs, self._pubs = [], {}
+        self._subs, self.publishers = [], {}
 
-
-class Ros1Node(RosNode):
-    """The looming avoidance node for ROS 1 / ardrone_autonomy: the flight loop flying a
-    :class:`~looming.vehicles.ros1.Ros1Vehicle`.
-
-    Args:
-        config: looming configuration (``ros1`` topics, ``ardrone`` scale; ``safety`` and
-            ``decision`` limits).
-        mode: pipeline mode.
-        takeoff: publish a takeoff when the first frame arrives.
-        reset_first: publish a reset (clears an emergency state) before that takeoff.
-    """
-
-    def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED,
-                 takeoff: bool = False, reset_first: bool = False) -> None:
-        from looming.vehicles.ros1 import Ros1Vehicle
-
-        config = (config or Config()).validate()
-        vehicle = Ros1Vehicle("", config.ros1, config.ardrone, connect_timeout_s=0.0,
-                              wait_first=True, reset_first=reset_first)
-        super().__init__(vehicle, config, mode, takeoff=takeoff, name="ros1")

@@ -1,6 +1,6 @@
 """What ROS 1 and ROS 2 share: the camera topic as a :class:`RosImageSource`, the publishers as a
 :class:`RosLink`, and the drone behind them as a :class:`RosVehicle`. Without ROS: the middleware
-is in the subclasses (:mod:`looming.ros.ros2_node`, :mod:`looming.ros.ros1_node`).
+is in the links (:mod:`looming.vehicles.ros.ros2_link`, :mod:`looming.vehicles.ros.ros1_link`).
 
 A ROS node (``looming ros2`` / ``looming ros1``, :mod:`looming.ros.node`) and ``looming fly
 --vehicle ros2|ros1`` are the same thing: this source and this vehicle flown by the one flight
@@ -71,8 +71,10 @@ class RosImageSource(Source):
 
 class RosLink(abc.ABC):
     """A ROS node's publishers (cmd, take-off, land, emergency, obstacles) and, optionally, its
-    image subscription. Subclasses bring the middleware (:meth:`open`, :meth:`close`, the
-    ``_publish_*`` methods) and the Twist convention (:meth:`twist_of`).
+    image subscription. Subclasses bring the middleware (:meth:`open`, :meth:`close`,
+    :meth:`cmd_subscribers`) and the Twist convention (:meth:`twist_of`); :meth:`open` fills
+    :attr:`publishers` and the message types :attr:`Twist`, :attr:`Empty` and :attr:`String`,
+    which rospy and rclpy publish alike.
 
     Args:
         topics: publisher key -> topic name (``""``: no publisher); keys ``cmd``, ``takeoff``,
@@ -95,6 +97,12 @@ class RosLink(abc.ABC):
         self.bad_images = 0
         self.last_image_s: float | None = None
         self.last_twist: tuple[float, float, float, float] | None = None
+        #: publisher key -> the middleware's publisher (its ``publish(msg)``), set by :meth:`open`.
+        self.publishers: dict[str, Any] = {}
+        #: ``geometry_msgs/Twist``, ``std_msgs/Empty``, ``std_msgs/String``, set by :meth:`open`.
+        self.Twist: Any = None
+        self.Empty: Any = None
+        self.String: Any = None
 
     # -- middleware ------------------------------------------------------------------------------
     @abc.abstractmethod
@@ -104,17 +112,6 @@ class RosLink(abc.ABC):
     @abc.abstractmethod
     def close(self) -> None:
         """Stop them (idempotent)."""
-
-    @abc.abstractmethod
-    def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None: ...
-
-    @abc.abstractmethod
-    def _publish_empty(self, key: str) -> None:
-        """Publish ``std_msgs/Empty`` on the ``key`` topic, if it has one."""
-
-    @abc.abstractmethod
-    def _publish_string(self, key: str, data: str) -> None:
-        """Publish ``std_msgs/String`` on the ``key`` topic, if it has one."""
 
     @abc.abstractmethod
     def cmd_subscribers(self) -> int:
@@ -145,6 +142,22 @@ class RosLink(abc.ABC):
         self.last_image_s = time.monotonic()
         if self.on_image is not None:
             self.on_image(image, stamp_s)
+
+    def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None:
+        msg = self.Twist()
+        msg.linear.x, msg.linear.y, msg.linear.z = linear
+        msg.angular.z = angular_z
+        self.publishers["cmd"].publish(msg)
+
+    def _publish_empty(self, key: str) -> None:
+        """Publish ``std_msgs/Empty`` on the ``key`` topic, if it has one."""
+        if key in self.publishers:
+            self.publishers[key].publish(self.Empty())
+
+    def _publish_string(self, key: str, data: str) -> None:
+        """Publish ``std_msgs/String`` on the ``key`` topic, if it has one."""
+        if key in self.publishers:
+            self.publishers[key].publish(self.String(data=data))
 
     def velocity(self, velocity: Velocity) -> None:
         """Send a body velocity (m/s, rad/s) in this link's Twist convention."""

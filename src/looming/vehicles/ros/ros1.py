@@ -5,16 +5,36 @@ camera as the video source.
 
 ``looming fly --vehicle ros1 --connect http://127.0.0.1:11311`` (the ROS master URI; empty: the
 environment's ``ROS_MASTER_URI``). ``emergency_stop`` sends ardrone_autonomy's reset, which cuts
-the motors in flight. What ROS 1 and ROS 2 share is :class:`looming.ros.base.RosVehicle`.
+the motors in flight. What ROS 1 and ROS 2 share is
+:class:`looming.vehicles.ros.base.RosVehicle`; the rospy side is
+:mod:`looming.vehicles.ros.ros1_link`, imported when a vehicle is made.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass
 
-from looming.config import ArdroneConfig, Ros1Config
-from looming.ros.base import RosVehicle
+from looming.bounds import param
+from looming.vehicles.ardrone import ArdroneConfig
+from looming.vehicles.ros.base import RosVehicle
+
+
+@dataclass
+class Ros1Config:
+    """ROS 1 topics for ardrone_autonomy (``looming ros1``, ``--vehicle ros1``); the cmd_vel scale
+    is the AR.Drone's, ``[ardrone]``."""
+
+    image_topic: str = param("/ardrone/front/image_raw", "camera topic (ardrone_autonomy's front)")
+    compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
+    cmd_topic: str = param("/cmd_vel", "geometry_msgs/Twist out, as ardrone_autonomy fractions")
+    takeoff_topic: str = param("/ardrone/takeoff", "std_msgs/Empty take-off topic ('' = none)")
+    land_topic: str = param("/ardrone/land", "std_msgs/Empty land topic ('' = none)")
+    reset_topic: str = param("/ardrone/reset", "std_msgs/Empty emergency toggle ('' = none)")
+    obstacles_topic: str = param("/looming/obstacles",
+                                 "std_msgs/String JSON of each frame's result ('' = none)")
+    node_name: str = param("looming", "ROS node name")
 
 
 class Ros1Vehicle(RosVehicle):
@@ -28,6 +48,7 @@ class Ros1Vehicle(RosVehicle):
     """
 
     name = "ros1"
+    CONFIG = Ros1Config
     MODE = "ardrone_autonomy"
     NO_DRIVER = ("nothing subscribes to {topic} within {timeout_s:g} s: is ardrone_autonomy "
                  "running on this master?")
@@ -39,7 +60,7 @@ class Ros1Vehicle(RosVehicle):
     def __init__(self, address: str = "", config: Ros1Config | None = None,
                  ardrone: ArdroneConfig | None = None, connect_timeout_s: float = 5.0,
                  wait_first: bool = False, reset_first: bool = False) -> None:
-        from looming.ros.ros1_node import Ros1Link
+        from looming.vehicles.ros.ros1_link import Ros1Link
 
         self.config = config or Ros1Config()
         super().__init__(f"ros1:{self.config.image_topic}", connect_timeout_s, wait_first)
