@@ -13,9 +13,9 @@ command").
 3. ``--bench``: ``looming bench --input bikes --size 640x360`` on one thread: at most 8 ms
    median and 16 ms p99 (a shared machine inflates both: ``--passes 3`` takes each frame's
    fastest of three passes as well).
-4. ``--closed-loop``: ``scripts/closed_loop.py`` on six seeds (90 flights, 150 obstacles; about
-   15-25 minutes on two cores): at least 146 avoided. It takes ``--set`` overrides, not
-   ``--config``.
+4. ``--closed-loop``: ``sweeps/closed-loop.toml`` with ``--config`` and ``--set`` on top (six
+   seeds, 90 flights, 150 obstacles; about 4 minutes on two idle cores, stored in
+   ``OUT/closed-loop``, so a rerun skips what is done): at least 146 avoided.
 
 5. Before -> after per sequence: against ``scripts/issue11_baseline.json`` (main 0d4633e's
    pipeline, the issue's "before", 10 fps, clear 3 s, gap carry) when the settings match, or
@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -165,15 +164,25 @@ def check_bench(args: argparse.Namespace) -> list[tuple[bool, str]]:
 
 
 def check_closed_loop(args: argparse.Namespace) -> tuple[bool, str]:
-    env = dict(os.environ, SEEDS="d,7,3,11,5,13", RUNS="5")
-    cmd = [sys.executable, str(ROOT / "scripts" / "closed_loop.py"), *args.overrides]
-    print("$ SEEDS=d,7,3,11,5,13 RUNS=5", " ".join(cmd), flush=True)
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
-    print(out.stdout, end="")
-    m = re.search(r"total (\d+) / (\d+)", out.stdout)
-    if out.returncode != 0 or m is None:
-        return False, _line(False, "closed loop", out.stderr.strip()[-300:] or "failed")
-    avoided, total = int(m.group(1)), int(m.group(2))
+    """``sweeps/closed-loop.toml`` (six seeds, 90 flights, 150 obstacles) with ``--config`` and
+    ``--set`` on top, on local processes; its results are stored in ``OUT/closed-loop``."""
+    from looming.sweep import make, parse, run_sweep
+
+    text = (ROOT / "sweeps" / "closed-loop.toml").read_text(encoding="utf-8")
+    if args.config:
+        cfg = Path(args.config)
+        name = str(cfg.resolve()) if cfg.exists() else args.config
+        text = text.replace("[sweep]\n", f"[sweep]\nconfig = {json.dumps(name)}\n", 1)
+    spec = parse(text, str(ROOT / "sweeps" / "closed-loop.toml"), args.overrides)
+    out = Path(args.out) / "closed-loop"
+    print(f"$ looming sweep sweeps/closed-loop.toml --out {out}"
+          + (f" (config {args.config})" if args.config else "")
+          + "".join(f" --set {o}" for o in args.overrides), flush=True)
+    res = run_sweep(spec, out, make(None, False, None))
+    t = res.tasks
+    if res.failed or "obstacles_avoided" not in t:
+        return False, _line(False, "closed loop", f"{res.failed} flights failed ({out})")
+    avoided, total = int(t["obstacles_avoided"].sum()), int(t["obstacles_total"].sum())
     ok = avoided >= CLOSED_LOOP_MIN
     return ok, _line(ok, f"closed loop, six seeds: >= {CLOSED_LOOP_MIN} avoided",
                      f"{avoided} of {total}")

@@ -331,6 +331,13 @@ class CourseConfig:
                               "angle contains the FOE", unit="deg", lo=0.0, hi=45.0)
     hfov_deg: float = param(90.0, "the camera's horizontal field of view (turns margin_deg into "
                             "pixels)", unit="deg", lo=10.0, hi=170.0)
+    foe: str = param("centre", "where the FOE is: centre = the image centre; online = the median "
+                     "of the travel directions measured over foe_window_s", choices=("centre", "online"))
+    foe_window_s: float = param(10.0, "online FOE: the median of the directions measured over this long",
+                                unit="s", lo=1.0, hi=600.0)
+    ground_ratio: float = param(2.0, "the window ahead is ground when its lower half's time to "
+                                "contact is this many times shorter than its upper half's (0 = off)",
+                                unit="ratio", lo=0.0, hi=10.0)
 
 
 @dataclass

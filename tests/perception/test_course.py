@@ -107,3 +107,83 @@ def test_no_window_ahead_without_the_expansion_cue(mode):
     pipe = Pipeline(load_toml("course"), mode=mode)
     results = [pipe.process(img, t) for img, t, _ in _forward_flight(n=20)]
     assert not any(o.kind == "ahead" for r in results for o in r.obstacles)
+
+
+def _remap(tex: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, px_per_m: float) -> np.ndarray:
+    """``tex`` sampled at the world coordinates ``(x_m, y_m)`` (metres; 0 at its centre)."""
+    th, tw = tex.shape[:2]
+    return cv2.remap(tex, (x_m * px_per_m + tw / 2).astype(np.float32),
+                     (y_m * px_per_m + th / 2).astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REFLECT)
+
+
+def _split_zoom(t: float, growth_top: float, growth_bottom: float) -> np.ndarray:
+    """A textured frame whose rows above the image centre zoom about it by ``growth_top`` every
+    0.5 s and whose rows below by ``growth_bottom``: the road below the horizon comes closer row
+    by row, faster than what stands above it."""
+    tex = texture((H * 2, W * 2), seed=4, blob_px=6.0)
+    out = np.empty((H, W), np.uint8)
+    for growth, rows in ((growth_top, slice(0, H // 2)), (growth_bottom, slice(H // 2, H))):
+        s = growth ** (t / 0.5)
+        m = np.array([[s, 0, W / 2 - s * W], [0, s, H / 2 - s * H]], np.float32)
+        out[rows] = cv2.warpAffine(tex, m, (W, H), flags=cv2.INTER_LINEAR)[rows]
+    return out
+
+
+@pytest.mark.parametrize(("growth_top", "growth_bottom", "ratio", "lo", "hi"), [
+    (1.04, 1.5, 2.0, 8.0, 20.0),   # ground: the upper half's 12.5 s
+    (1.04, 1.5, 0.0, 0.5, 5.0),    # the rule off: the road's short time to contact
+    (1.2, 1.2, 2.0, 1.9, 3.1),     # upright: the window's own 2.5 s, rule or not
+])
+def test_the_window_on_the_road_reads_what_stands_above_it(growth_top, growth_bottom, ratio,
+                                                           lo, hi):
+    """course.ground_ratio: when the window ahead's lower half expands this many times faster
+    than its upper half (the road), its time to contact is the upper half's."""
+    cfg = load_toml("course")
+    cfg.course.ground_ratio = ratio
+    pipe = Pipeline(cfg)
+    ttc = []
+    for i in range(25):
+        t = i / 10.0
+        for ob in pipe.process(_split_zoom(t, growth_top, growth_bottom), t).obstacles:
+            if ob.kind == "ahead":
+                ttc.append(ob.ttc_s)
+    assert len(ttc) > 10
+    assert lo < float(np.median(ttc)) < hi, ttc
+
+
+def _pitched_scene(c: np.ndarray, f_px: float = W / 2.0) -> np.ndarray:
+    """A camera at ``c`` (x right, y down, z ahead; metres) looking along z: a facade 20 m
+    ahead, a panel 4 m ahead on the left and the ground 1.2 m below: depths from 2 to 20 m, as
+    in a street (a single depth would leave the travel direction undetermined)."""
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    x, y = (u - W / 2) / f_px, (v - H / 2) / f_px
+    far, near = 20.0 - c[2], 4.0 - c[2]
+    img = _remap(texture((900, 900), seed=8, blob_px=5.0), c[0] + x * far, c[1] + y * far, 25.0)
+    # the ground: y_world = 1.2, reached at the depth (1.2 - c_y) / y along each ray below
+    depth = np.where(y > 1e-3, (1.2 - c[1]) / np.maximum(y, 1e-3), 1e3)
+    ground = depth < far
+    img[ground] = _remap(texture((900, 900), seed=10, blob_px=5.0), c[0] + x * depth,
+                         np.mod(c[2] + depth, 30.0) - 15.0, 25.0)[ground]
+    px, py = c[0] + x * near, c[1] + y * near
+    panel = (px < -0.8) & (py < 1.2)
+    img[panel] = _remap(texture((900, 900), seed=9, blob_px=5.0), px, py, 25.0)[panel]
+    return img
+
+
+def test_the_online_foe_finds_a_camera_pitched_down():
+    """Travelling along (0, -0.25, 1) in the camera's frame (a camera pitched down by 14
+    degrees): the FOE lies 0.25 f = 40 px above the image centre, and course.foe = "online"
+    finds it from the frames alone (the default keeps it at the centre)."""
+    cfg = load_toml("course")
+    cfg.course.foe_window_s = 10.0
+    pipe = Pipeline(cfg)
+    d = np.array([0.0, -0.25, 1.0]) / np.linalg.norm([0.0, -0.25, 1.0])
+    foes = []
+    for i in range(30):
+        t = i / 10.0
+        pipe.process(_pitched_scene(d * 1.5 * t), t)
+        foes.append(pipe.stage("course").foe_px)
+    x, y = foes[-1]
+    assert abs(x - W / 2) < 25 and abs(y - (H / 2 - 40)) < 15, foes[-1]
+    assert foes[0] == (W / 2, H / 2)  # before enough measurements: the image centre

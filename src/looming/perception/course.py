@@ -73,6 +73,26 @@ MIN_COURSE_TRACKS = 6
 MIN_GROWTH = 0.02
 #: a track follows the similarity when it lies within this distance of it, px (RANSAC).
 FIT_TOL_PX = 2.0
+#: online FOE: corners tracked over FOE_BASELINE_S needed for one measurement of the travel
+#: direction, and the most used (the cost of the essential matrix grows with them).
+FOE_MIN_TRACKS = 20
+FOE_MAX_TRACKS = 120
+FOE_BASELINE_S = 0.3
+#: ... a corner counts when tracked back it lands this close to where it started, px.
+FOE_FB_PX = 1.0
+#: the ground test of the window ahead runs when it reads a time to contact under this, s
+#: (beyond, it predicts no contact the decision acts on; the test costs two more matches).
+GROUND_CHECK_S = 10.0
+#: online FOE measured on the frames shrunk to at most this width, px.
+FOE_MAX_WIDTH_PX = 324
+#: ... one measurement at most this often, s (each costs 2-10 ms; the median over
+#: ``foe_window_s`` needs no more).
+FOE_EVERY_S = 0.1
+#: ... a direction counts only when its forward component is at least this fraction of it
+#: (a sidestep or a turn on the spot puts the FOE outside the view).
+FOE_MIN_FORWARD = 0.3
+#: ... and the median needs this many of them (else the image centre).
+FOE_MIN_MEASURES = 10
 
 
 @dataclass(frozen=True)
@@ -110,6 +130,10 @@ class Course(Stage[CourseResult]):
         self.scales = np.round(np.arange(1.0, SCALE_MAX + 1e-9, SCALE_STEP), 4)
         self._frames: deque[tuple[float, np.ndarray]] = deque()
         self.tracks = TrackHistory(cfg.baseline_s)
+        self._foes: deque[tuple[float, float, float]] = deque()  # (t, x, y) measured FOEs
+        self._foe_at = -math.inf
+        #: the FOE of the last frame, px (``None`` before the first).
+        self.foe_px: tuple[float, float] | None = None
 
     @classmethod
     def from_config(cls, config: Config) -> Course:
@@ -119,11 +143,12 @@ class Course(Stage[CourseResult]):
     def reset(self) -> None:
         self._frames.clear()
         self.tracks.reset()
+        self._foes.clear()
+        self._foe_at = -math.inf
 
     def margin_px(self, width_px: int) -> float:
         """``margin_deg`` in px at the image centre of a frame ``width_px`` wide."""
-        focal = width_px / 2.0 / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
-        return focal * math.tan(math.radians(self.cfg.margin_deg))
+        return self.focal_px(width_px) * math.tan(math.radians(self.cfg.margin_deg))
 
     def process(self, frame: FrameState) -> CourseResult:
         grey, t = frame.grey, frame.t_s
@@ -133,9 +158,9 @@ class Course(Stage[CourseResult]):
         while len(self._frames) > 2 and self._frames[1][0] <= t - self.cfg.baseline_s - 1e-9:
             self._frames.popleft()
         h, w = grey.shape[:2]
-        foe = (w / 2.0, h / 2.0)
-        margin = self.margin_px(w)
         base = self.tracks.baseline(t)
+        foe = self.foe_px = self.foe(grey, t)
+        margin = self.margin_px(w)
         obstacles = tuple(
             dataclasses.replace(ob, on_course=contains(ob.bbox_px, self._centre(ob, tracks, base, foe),
                                                        margin))
@@ -147,6 +172,79 @@ class Course(Stage[CourseResult]):
         h, w = frame.grey.shape[:2]
         return CourseResult((w / 2.0, h / 2.0), None,
                             frame.get("proximity", ProximityResult).obstacles)
+
+    def focal_px(self, width_px: int) -> float:
+        """The focal length in px of a frame ``width_px`` wide with ``hfov_deg``."""
+        return width_px / 2.0 / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
+
+    def foe(self, grey: np.ndarray, t: float) -> tuple[float, float]:
+        """The FOE: the image centre, or with ``foe = "online"`` the median of the travel
+        directions measured over the last ``foe_window_s`` (module doc), px."""
+        h, w = grey.shape[:2]
+        centre = (w / 2.0, h / 2.0)
+        if self.cfg.foe != "online":
+            return centre
+        if t - self._foe_at >= FOE_EVERY_S - 1e-9:
+            found = self._measure_foe(grey, t)
+            self._foe_at = t
+            if found is not None:
+                self._foes.append((t, found[0], found[1]))
+        while self._foes and self._foes[0][0] <= t - self.cfg.foe_window_s - 1e-9:
+            self._foes.popleft()
+        if len(self._foes) < FOE_MIN_MEASURES:
+            return centre
+        xs = np.fromiter((f[1] for f in self._foes), float)
+        ys = np.fromiter((f[2] for f in self._foes), float)
+        return (float(np.clip(np.median(xs), 0, w - 1)), float(np.clip(np.median(ys), 0, h - 1)))
+
+    def _measure_foe(self, grey: np.ndarray, t: float) -> tuple[float, float] | None:
+        """One travel direction, as a point of the image, or ``None``: corners of the whole frame
+        :data:`FOE_BASELINE_S` back tracked into this one (pyramidal Lucas-Kanade; the
+        pipeline's own tracks lie on the foreground only), the essential matrix of the two
+        views, its translation."""
+        older = list(self._frames)[:-1]
+        if not older:
+            return None
+        tb, prev = min(older, key=lambda f: abs(f[0] - (t - FOE_BASELINE_S)))
+        if abs(tb - (t - FOE_BASELINE_S)) > BASELINE_TOLERANCE * FOE_BASELINE_S:
+            return None
+        shrink = min(1.0, FOE_MAX_WIDTH_PX / grey.shape[1])
+        if shrink < 1.0:  # the direction needs no more pixels than this (speed)
+            size = (FOE_MAX_WIDTH_PX, max(8, int(round(grey.shape[0] * shrink))))
+            prev = cv2.resize(prev, size, interpolation=cv2.INTER_AREA)
+            grey = cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
+        then = cv2.goodFeaturesToTrack(prev, FOE_MAX_TRACKS, 0.01, 8)
+        if then is None or len(then) < FOE_MIN_TRACKS:
+            return None
+        now, status, _ = cv2.calcOpticalFlowPyrLK(prev, grey, then, None, winSize=(15, 15),
+                                                  maxLevel=3)
+        back, status_b, _ = cv2.calcOpticalFlowPyrLK(grey, prev, now, None, winSize=(15, 15),
+                                                     maxLevel=3)
+        ok = ((status[:, 0] == 1) & (status_b[:, 0] == 1)
+              & (np.linalg.norm((back - then)[:, 0], axis=1) < FOE_FB_PX))
+        if int(ok.sum()) < FOE_MIN_TRACKS:
+            return None
+        p0 = then[ok, 0].astype(np.float64)
+        p1 = now[ok, 0].astype(np.float64)
+        if float(np.median(np.linalg.norm(p1 - p0, axis=1))) < 0.5:
+            return None  # hardly moved: no direction to measure
+        h, w = grey.shape[:2]
+        f = self.focal_px(w)
+        k = np.array([[f, 0.0, w / 2.0], [0.0, f, h / 2.0], [0.0, 0.0, 1.0]])
+        e, mask = cv2.findEssentialMat(p0, p1, k, method=cv2.RANSAC, prob=0.999, threshold=1.0,
+                                       maxIters=200)
+        if e is None or e.shape != (3, 3):
+            return None
+        inliers, _, tr, _ = cv2.recoverPose(e, p0, p1, k, mask=mask)
+        if inliers < max(FOE_MIN_TRACKS, 0.5 * len(p0)):
+            return None  # no one motion explains most of the corners
+        d = tr[:, 0] if tr[2, 0] >= 0 else -tr[:, 0]
+        if d[2] < FOE_MIN_FORWARD * float(np.linalg.norm(d)):
+            return None
+        p = k @ (d / d[2])
+        if not (0 <= p[0] < w and 0 <= p[1] < h):
+            return None
+        return float(p[0]) / shrink, float(p[1]) / shrink
 
     def _centre(self, ob: Obstacle, tracks: TrackingResult,
                 base: tuple[float, np.ndarray, np.ndarray] | None,
@@ -198,6 +296,36 @@ class Course(Stage[CourseResult]):
         d = np.median(tracks.points[i_now] - pts_b[i_base], axis=0)
         return float(d[0]), float(d[1])
 
+    def _half_scale(self, prev: np.ndarray, grey: np.ndarray, box: tuple[int, int, int, int],
+                    shift: tuple[float, float]) -> float | None:
+        """The scale of one half of the window ahead, or ``None`` (no match or a poor one)."""
+        x, y, w, h = box
+        found = match_scales(prev, grey, box, (x + w / 2.0 - shift[0], y + h / 2.0 - shift[1]),
+                             self.scales, SEARCH_PX, MAX_TEMPLATE_PX, coarse=True,
+                             crop_at_edges=True)
+        if found is None or float(found[1][found[0]]) < self.cfg.min_score:
+            return None
+        return refine(self.scales, found[1], found[0])
+
+    def _off_ground(self, prev: np.ndarray, grey: np.ndarray, box: tuple[int, int, int, int],
+                    shift: tuple[float, float], scale: float) -> float:
+        """The window's scale, or its upper half's when the window is ground.
+
+        The road ahead seen below the horizon comes closer row by row (its distance is
+        ``f h / (y - y_horizon)``), so the lower half of a window on it expands faster than the
+        upper half, while an upright obstacle expands as one. When the lower half's time to
+        contact is ``ground_ratio`` times shorter than the upper half's, the window's time to
+        contact is the upper half's: what stands above the road."""
+        x, y, w, h = box
+        top = self._half_scale(prev, grey, (x, y, w, h // 2), shift)
+        bottom = self._half_scale(prev, grey, (x, y + h // 2, w, h - h // 2), shift)
+        if top is None or bottom is None or bottom <= 1.0 + 1e-3:
+            return scale
+        # tau = dt / (s - 1): tau_bottom * ratio < tau_top  <=>  (s_top - 1) * ratio < s_bottom - 1
+        if (top - 1.0) * self.cfg.ground_ratio < bottom - 1.0:
+            return top
+        return scale
+
     def _ahead(self, grey: np.ndarray, t: float, foe: tuple[float, float],
                tracks: TrackingResult) -> Obstacle | None:
         base = self._baseline(t)
@@ -220,6 +348,8 @@ class Course(Stage[CourseResult]):
         best, scores = found
         scale = refine(self.scales, scores, best)
         score = float(scores[best])
+        if self.cfg.ground_ratio > 0 and scale > 1.0 + dt / GROUND_CHECK_S:
+            scale = self._off_ground(prev, grey, box, (sx, sy), scale)
         approaching = score >= self.cfg.min_score and scale > 1.0 + 1e-3
         ttc = dt / (scale - 1.0) if approaching else math.inf
         return Obstacle(bbox_px=box, centre_px=centre, n_points=0, scale=scale, score=score,
