@@ -88,4 +88,26 @@ def run(args: argparse.Namespace) -> int:
         print(f"first avoidance command: {av['command']} at frame {av['frame']} (t={av['t_s']} s)")
     print(f"wrote {args.out}/frames.jsonl, {args.out}/summary.json"
           + ("" if args.no_video else f", {args.out}/annotated.mp4"))
+    hint = course_hint(summary["commands"], cfg.course.enabled)
+    if hint:
+        print(hint)
     return 0
+
+
+#: with the course stage off, a run of at least HINT_MIN_FRAMES frames whose commands avoid on
+#: more than HINT_AVOID_SHARE of them gets a hint: the thesis's decision on a camera moving
+#: through the world alarms on what it passes (docs/eval.md: 46 % of the clear frames of the
+#: real collision sequences).
+HINT_AVOID_SHARE = 0.5
+HINT_MIN_FRAMES = 60
+
+
+def course_hint(commands: dict[str, int], course_on: bool) -> str | None:
+    """The hint for ``--config course`` after a run that avoided on most frames, or ``None``."""
+    n = sum(commands.values())
+    avoid = n - commands.get("forward", 0)
+    if course_on or n < HINT_MIN_FRAMES or avoid <= HINT_AVOID_SHARE * n:
+        return None
+    return (f"note: {100.0 * avoid / n:.0f} % of the frames were avoidance commands; on footage "
+            "from a camera moving through the world, --config course keeps only what lies on "
+            "the collision course (docs/pipeline.md)")
