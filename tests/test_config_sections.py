@@ -28,7 +28,7 @@ from looming.config import (
 from looming.errors import ConfigError
 
 STAGES = ["foreground", "features", "clustering", "tracking", "depth", "proximity", "decision",
-          "course", "risk", "safety"]
+          "course", "space", "risk", "safety"]
 ADAPTERS = ["tello", "mavlink", "ardrone", "ros2", "ros1"]
 
 
