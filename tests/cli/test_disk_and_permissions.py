@@ -85,6 +85,37 @@ def test_run_on_a_full_disk_stops_with_valid_outputs(small_disk, frames):
     assert decoded(out / "annotated.mp4") == summary["video_frames"] == len(records)
 
 
+def fill_to(disk: Path, free_bytes: int) -> None:
+    """Fill ``disk`` with a file until about ``free_bytes`` remain."""
+    st = os.statvfs(disk)
+    with open(disk / "filler", "wb") as f:
+        f.write(b"\0" * max(0, st.f_bavail * st.f_frsize - free_bytes))
+
+
+@root_only
+def test_sim_video_on_a_full_disk_stops_with_valid_results(small_disk, tmp_path):
+    """``looming sim --video`` on a disk that fills up during a run: one sentence, exit 2, the
+    video finished where it stopped (it plays), results.json valid and holding the runs."""
+    pytest.importorskip("panda3d.core", reason="the simulator needs panda3d (looming[sim])")
+    from tests.cli.test_signals import SCENARIO
+
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(SCENARIO.replace("noise_std = 2.0", "noise_std = 12.0"))
+    out = small_disk / "sim"
+    fill_to(small_disk, (1 << 20) + 150_000)  # the guard's margin and a little more
+    code, err = run_cli(["sim", str(scenario), "--runs", "3", "--video", "--out", str(out),
+                         "--no-progress"])
+    assert code == 2 and "Traceback" not in err, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("looming: error: the disk holding") and "is full" in line, line
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["ended"] == "error" and "is full" in doc["error"]
+    assert 1 <= len(doc["runs"]) < 3
+    for k, run in enumerate(doc["runs"]):
+        assert decoded(out / f"run_{k}.mp4") == run["video_frames"] >= 1
+    assert doc["runs"][-1]["video_frames"] < doc["runs"][-1]["frames"]  # cut where it filled
+
+
 @root_only
 def test_jsonl_and_reserved_json_on_a_disk_that_is_full_to_the_byte(small_disk):
     """Past the guard: writes that fail half-way are cut back to whole lines, and the summary

@@ -115,6 +115,44 @@ def test_stop_while_loading_is_one_line(tmp_path):
     assert err.strip().splitlines()[-1].startswith("looming: stopped by SIGINT")
 
 
+def caught(pid: int) -> int:
+    """The signals ``pid`` catches (its SigCgt mask), 0 when it cannot be read."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("SigCgt:"):
+                return int(line.split()[1], 16)
+    except (OSError, ValueError):
+        pass
+    return 0
+
+
+@pytest.mark.parametrize("how", ["console-script", "python -m"])
+def test_a_signal_the_moment_the_handlers_are_in_is_one_line(tmp_path, how):
+    """The handlers go in before anything of ours is imported (Python itself catches only
+    SIGINT, so a caught SIGTERM means ours are in): a Ctrl-C from that moment is one line."""
+    if not Path("/proc/self/status").exists():
+        pytest.skip("needs /proc to see the handlers go in")
+    script = Path(sys.executable).parent / "looming"
+    if how == "console-script" and not script.exists():
+        pytest.skip(f"no console script {script} (the package is not installed in this venv)")
+    argv = [str(script)] if how == "console-script" else [sys.executable, "-m", "looming"]
+    proc = subprocess.Popen([*argv, "run", "synthetic", "--out", str(tmp_path / "o"),
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        t0 = time.monotonic()
+        while not caught(proc.pid) & (1 << (signal.SIGTERM - 1)):
+            assert proc.poll() is None and time.monotonic() - t0 < 60, "never installed"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["looming: stopped by SIGINT"] or \
+        err.strip().splitlines()[-1].startswith("looming: stopped by SIGINT"), err
+
+
 def test_a_second_signal_does_not_break_the_outputs(long_folder, tmp_path):
     out = tmp_path / "out"
     proc = start(["run", str(long_folder), "--out", str(out), "--no-progress"])

@@ -171,3 +171,32 @@ def test_simulated_time_needs_a_simulated_source() -> None:
     cfg = Config()
     with pytest.raises(LoomingError, match="needs a simulated source"):
         FlightLoop(Pipeline(cfg), Files(), None, cfg, None, clock=SimClock(10.0), dry_run=True)
+
+
+@pytest.mark.parametrize("shape,why", [((300, 4200, 3), "larger than looming takes"),
+                                       ((12, 12, 3), "smaller than 16x16 px")],
+                         ids=["too-large", "too-small"])
+def test_a_frame_of_a_size_looming_does_not_take_hovers_then_lands(shape, why) -> None:
+    """As looming run refuses such a frame, the flight loop gets no decision from it: the
+    vehicle hovers at once and lands when it lasts, as when the pipeline fails."""
+    odd = np.random.default_rng(1).integers(0, 255, shape, dtype=np.uint8)
+    loop, vehicle, events = make(land=1.0, max_s=4.0)
+    camera = loop.source
+    real = camera.poll  # type: ignore[attr-defined]
+
+    def poll(t_s: float) -> Frame | None:
+        frame = real(t_s)
+        return frame if frame is None or t_s < 1.0 else Frame(odd, frame.t_s, frame.index)
+
+    camera.poll = poll  # type: ignore[attr-defined]
+    summary = loop.run()
+    refused = [e for e in events if e.skipped == "refused"]
+    assert refused and all(e.result is None and e.sent.is_zero for e in refused)
+    assert refused[0].frame.t_s == 1.0
+    assert [v.vx_mps for t, v in vehicle.received if t >= 1.0] == [0.0] * len(
+        [t for t, _ in vehicle.received if t >= 1.0])
+    assert [h for _, h in changes(loop)] == ["ok", "perception-error", "landing"]
+    assert changes(loop)[1][0] == 1.0 and changes(loop)[2][0] == pytest.approx(2.0, abs=0.06)
+    f = summary["flight"]
+    assert f["refused_frames"] == len(refused) and f["refused"].startswith("scheduled: frame 15 is")
+    assert why in f["refused"] and why in f["land_reason"] and why in refused[0].record["refused"]

@@ -123,7 +123,7 @@ def test_ctrl_c_keeps_what_is_stored_and_the_rerun_finishes(tmp_path: Path) -> N
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err
-        assert "interrupted: the finished tasks are stored" in err and "Traceback" not in err
+        assert "stopped by SIGINT: the finished tasks are stored" in err and "Traceback" not in err
         assert before + 3 <= count() < 40
     done = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

@@ -91,7 +91,27 @@ def test_the_repository_sweep_is_the_six_seed_comparison() -> None:
     ("[probe]\ntasks = 1\n\n[grid]\ndecision.on_threshold = [0.4, 1.5]\n",
      "grid.decision.on_threshold (line 5): must be a number in [0, 1], got 1.5"),
     ("[flights]\nscenarios = ['single-tree']\nseeds = ['d', 7]\n",
-     "flights.seeds (line 3): must hold integers >= 0 or \"scenario\""),
+     "flights.seeds (line 3): must hold integers in [0, 4294967295] or \"scenario\""),
+    ("[flights]\nscenarios = ['single-tree']\nseeds = [4294967296]\n",
+     "flights.seeds (line 3): must hold integers in [0, 4294967295]"),
+    ("[flights]\nscenarios = ['single-tree']\nruns = 1000000000000\n",
+     "flights.runs (line 3): must be an integer in [1, 100000], got 1000000000000"),
+    ("[probe]\ntasks = 1000000000000\n", "probe.tasks (line 2): must be an integer in "
+     "[1, 100000]"),
+    ("[sweep]\nworkers = 100000\n[probe]\ntasks = 1\n", "sweep.workers (line 2): must be an "
+     "integer in [1, 256]"),
+    ("[random]\nsamples = 100000000000\nfeatures.max_corners = [100, 400]\n[probe]\ntasks = 1\n",
+     "random.samples (line 2): must be an integer in [1, 100000]"),
+    ("[grid]\nfeatures.max_corners = [" + ", ".join(str(v) for v in range(100, 200)) + "]\n"
+     "tracking.window_px = [" + ", ".join(str(v) for v in range(5, 45)) + "]\n"
+     "clustering.n_theta = [" + ", ".join(str(v) for v in range(2, 42)) + "]\n[probe]\ntasks = 1\n",
+     "grid (line 1): makes 160,000 settings, more than a sweep takes (100,000)"),
+    ("[grid]\nfeatures.max_corners = [" + ", ".join(str(v) for v in range(100, 500)) + "]\n"
+     "[flights]\nscenarios = ['single-tree']\nruns = 300\n",
+     "the sweep makes 120,000 tasks, more than one sweep takes (100,000)"),
+    ("[sweep]\nname = '../../escaped'\n[probe]\ntasks = 1\n", "sweep.name (line 2): must be a "
+     "name (it names the output folder out/sweep-NAME), not empty or a path"),
+    ("[sweep]\nname = ''\n[probe]\ntasks = 1\n", "sweep.name (line 2): must be a name"),
     ("[flights]\nscenarios = ['single-tre']\n", "flights.scenarios (line 2): unknown scenario "
      "'single-tre'"),
     ("[zip]\ndecision.on_threshold = [0.4, 0.5]\nproximity.s_theta = [1.1]\n",
@@ -220,3 +240,13 @@ def test_the_repository_sweep_of_real_footage_names_every_evaluation() -> None:
     s = load(ROOT / "sweeps" / "real-footage.toml")
     assert [e.kind for e in s.evals] == ["collision", "collision", "foreground", "tracking"]
     assert s.evals[0].pooled and len(s.evals[0].datasets) == 2 and len(s.modes) == 4
+
+
+def test_a_sweep_file_that_is_not_utf8_is_one_sentence(tmp_path: Path) -> None:
+    p = tmp_path / "latin.toml"
+    p.write_bytes("[probe]\ntasks = 2\n# caf\xe9\n".encode("latin-1"))
+    with pytest.raises(SpecError, match=r"is not UTF-8 text \(byte 0xe9 on line 3\)"):
+        load(p)
+    p.write_bytes(bytes(range(256)))
+    with pytest.raises(SpecError, match="is a binary file"):
+        load(p)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from looming._cli.common import add_config_options, config_from_args, number
 
@@ -100,8 +101,21 @@ def run(args: argparse.Namespace) -> int:
     name = args.evaluation
     if name == "speed":
         cfg.features.quality_level = args.quality
-    rep = evaluate(name, getattr(args, _PATH[name]), cfg, mode, **_OPTIONS[name](args),
-                   progress=not args.no_progress)
+    try:
+        rep = evaluate(name, getattr(args, _PATH[name]), cfg, mode, **_OPTIONS[name](args),
+                       progress=not args.no_progress)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: write what finished
+        part = getattr(exc, "report", None)
+        if part is None:
+            raise
+        part.write(args.out)
+        done = part.data["done"]
+        unit = next(k for k in done if k != "planned")
+        signame = getattr(exc, "signame", "SIGINT")
+        print(f"looming: stopped by {signame}; kept the {done[unit]} of {done['planned']} "
+              f"{unit} that finished in {Path(args.out) / (name + '.json')} (ended: {signame})"
+              f" and {name}.md", file=sys.stderr)
+        return int(getattr(exc, "exit_code", 130))
     print(rep.text())
     written = rep.write(args.out)
     print("\nwrote " + ", ".join(str(p) for p in written), file=sys.stderr)

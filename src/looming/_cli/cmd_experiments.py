@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 from pathlib import Path
 
 from looming._cli.common import add_config_options, config_from_args, number
@@ -37,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
     from looming.bounds import parse_number
     from looming.config import Mode
+    from looming.errors import Stopped
     from looming.sim.experiments import MODES, SUITES, markdown, run_experiments
 
     cfg, _ = config_from_args(args)
@@ -54,10 +57,23 @@ def run(args: argparse.Namespace) -> int:
         bar.total = total
         bar.update(done - bar.n)
 
-    report = run_experiments(args.runs, Path(args.out), args.seed, cfg, args.workers,
-                             scenarios=SUITES[args.suite], modes=modes, progress=progress,
-                             seeds=seeds)
-    bar.close()
+    out = Path(args.out)
+    try:
+        report = run_experiments(args.runs, out, args.seed, cfg, args.workers,
+                                 scenarios=SUITES[args.suite], modes=modes, progress=progress,
+                                 seeds=seeds)
+    except Stopped as exc:
+        bar.close()
+        try:
+            doc = json.loads((out / "experiments.json").read_text(encoding="utf-8"))
+            kept = f"kept the {doc['runs_done']} of {doc['runs_planned']} runs that finished"
+        except (OSError, ValueError, KeyError, TypeError):
+            kept = "nothing was written"
+        print(f"looming: stopped by {exc.signame}; {kept} in {out / 'experiments.json'} "
+              f"(ended: {exc.signame}) and {out / 'experiments.md'}", file=sys.stderr)
+        return exc.exit_code
+    finally:
+        bar.close()
     print(markdown(report), end="")
     print(f"written: {Path(args.out) / 'experiments.md'}, {Path(args.out) / 'experiments.json'}")
     return 0

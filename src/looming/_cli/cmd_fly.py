@@ -77,4 +77,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"landed: {f['land_reason']}" + (f" (land command failed: {f['land_error']})"
                                            if f["land_error"] else ""))
     print(f"wrote {args.out}/frames.jsonl, {args.out}/sent.jsonl, {args.out}/summary.json")
+    if f["refused_frames"]:  # frames of a size looming does not take: no decision from them
+        print(f"looming: error: {f['refused']} ({f['refused_frames']} such frames, no command "
+              "from any: the vehicle hovered, then landed)", file=sys.stderr)
+        return 2
     return 1 if f["land_error"] else 0

@@ -18,6 +18,8 @@ from looming._cli.record_options import (
 SIM_OUTPUTS = ("results.json", "paths.png", "run_*.mp4")
 #: ``--seed`` range (numpy's seed sequences take non-negative integers).
 MAX_SEED = 2**32 - 1
+#: free space below which ``looming sim`` stops (besides twice the size of results.json).
+MARGIN_BYTES = 1 << 20
 
 ORDER = 20
 HELP = "fly the pipeline in the simulator (a scenario .toml or single-tree, two-trees, two-cars)"
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from looming.errors import LoomingError, OutputError, Stopped, ended_by
-    from looming.outputs import prepare_dir, write_json
+    from looming.outputs import DiskGuard, prepare_dir, write_json
     from looming.sim import runner
     from looming.sim.plots import paths_png
     from looming.sim.scenario import load
@@ -96,10 +98,16 @@ def run(args: argparse.Namespace) -> int:
     bar = tqdm(total=args.runs, desc=f"sim {sc.name} ({mode.value})", unit="run",
                disable=args.no_progress)
     failure: BaseException | None = None
+    # the outputs must still fit when the disk fills up: results.json (replaced whole, so twice
+    # its size), paths.png and a video's index
+    guard = DiskGuard(out)
     try:
         write_json(out / "results.json", doc("running"))
         for k in range(args.runs):
-            writer = VideoWriter(out / f"run_{k}.mp4", sc.camera.fps) if args.video else None
+            guard.margin_bytes = MARGIN_BYTES + 2 * (out / "results.json").stat().st_size
+            guard.check(f"{len(results)} runs")
+            writer = (VideoWriter(out / f"run_{k}.mp4", sc.camera.fps, guard) if args.video
+                      else None)
             # simulated time waits for the recorders: every frame is recorded
             recording = start_recording(per_run(args, k, args.runs), lossless=True,
                                         config=cfg, mode=mode.value, scenario=sc.name,
@@ -117,8 +125,12 @@ def run(args: argparse.Namespace) -> int:
                     writer.close()
                 finish_recording(recording, None)
             results.append(res.to_json())
+            if writer is not None:
+                results[-1]["video_frames"] = writer.frames
             # after every run: a stop, a crash or kill -9 keeps the runs that finished
             write_json(out / "results.json", doc("running"))
+            if writer is not None and writer.error is not None:  # the disk is filling up
+                raise writer.error
             bar.update(1)
             bar.set_postfix_str(f"run {k}: {res.end}")
     except BaseException as exc:

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from looming._cli.common import number
+
 ORDER = 22
 HELP = "run a sweep file: scenarios x seeds x datasets x modes x parameter settings, resumable"
 
@@ -15,7 +17,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output folder; a rerun into it skips what is done (default: "
                    "out/sweep-<spec name>)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=number(1, 256, integer=True), default=None, metavar="N",
                    help="parallel tasks (default: every core; 1: in this process)")
     p.add_argument("--ray", action="store_true", help="run the tasks on a local Ray instance "
                    "started for the sweep (pip install 'looming[cluster]')")
@@ -34,12 +36,9 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from looming.errors import LoomingError
     from looming.sweep import load, make, plan, run_sweep
 
     spec = load(args.spec, args.overrides)
-    if args.workers is not None and args.workers < 1:
-        raise LoomingError("--workers must be at least 1")
     if args.dry_run:
         tasks = plan(spec)
         kinds: dict[str, int] = {}
@@ -67,11 +66,13 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = run_sweep(spec, out, engine, on_record, on_start, retry_failed=not args.no_retry)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP
         bar.close()
-        print(f"looming: interrupted: the finished tasks are stored in {out}/results.jsonl; "
-              "the same command resumes the sweep", file=sys.stderr)
-        return 130
+        name = getattr(exc, "signame", "SIGINT")
+        print(f"looming: stopped by {name}: the finished tasks are stored in "
+              f"{out}/results.jsonl and the tables of them written; the same command resumes "
+              "the sweep", file=sys.stderr)
+        return int(getattr(exc, "exit_code", 130))
     finally:
         bar.close()
     print((out / "summary.md").read_text(encoding="utf-8"), end="")

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from looming._cli.common import number
 from looming.record import Background, RecordOptions
 
 
@@ -26,7 +27,8 @@ def add_record_options(p: argparse.ArgumentParser, runs: bool = False) -> None:
     g.add_argument("--foxglove-host", default="127.0.0.1", metavar="ADDRESS",
                    help="address the live server binds (default 127.0.0.1: this computer only; "
                    "0.0.0.0 lets anyone on the network watch the camera, unauthenticated)")
-    g.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+    g.add_argument("--foxglove-port", type=number(0, 65535, integer=True), default=8765,
+                   metavar="PORT",
                    help="port of the live server (default 8765; 0: any free port)")
     g.add_argument("--rerun", action="store_true",
                    help="spawn a Rerun viewer and stream to it (pip install 'looming[rerun]')")

@@ -56,18 +56,6 @@ def _detach_terminal() -> None:
         os.close(null)
 
 
-def install_early() -> None:
-    """Install the stop handler before the command line imports anything heavy (OpenCV, NumPy),
-    so a Ctrl-C while it loads is one line, not a traceback; :func:`stop_on_signals` takes over
-    from there. Leaves handlers that someone else set alone."""
-    handler = _Handler()
-    defaults = (signal.SIG_DFL, signal.default_int_handler)
-    with contextlib.suppress(ValueError):  # not the main thread
-        for s in STOP_SIGNALS:
-            if signal.getsignal(s) in defaults:
-                signal.signal(s, handler)
-
-
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[list[str]]:
     """Within the block, SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` once; yields the list

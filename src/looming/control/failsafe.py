@@ -54,6 +54,7 @@ class FailSafe:
         self.clock = clock
         self._last_frame: float | None = None
         self._perception_ok = True
+        self._perception_reason = ""
         self._link_ok = True
         self._fault_since: float | None = None
         self._landing = False
@@ -64,9 +65,11 @@ class FailSafe:
         """A fresh frame arrived (monotonic time ``t``, default now)."""
         self._last_frame = self.clock() if t is None else t
 
-    def perception(self, ok: bool) -> None:
-        """The pipeline processed the last frame (``True``) or raised (``False``)."""
+    def perception(self, ok: bool, reason: str = "") -> None:
+        """The pipeline processed the last frame (``True``) or raised, or the frame was refused
+        (``False``; ``reason`` says why, default: the pipeline failed)."""
         self._perception_ok = ok
+        self._perception_reason = reason or "the pipeline failed on the last frame"
 
     def link(self, ok: bool) -> None:
         """The vehicle link is alive (``True``) or lost (``False``)."""
@@ -89,7 +92,7 @@ class FailSafe:
         if not self._link_ok:
             return Health.LINK_LOST, "vehicle link lost"
         if not self._perception_ok:
-            return Health.PERCEPTION_ERROR, "the pipeline failed on the last frame"
+            return Health.PERCEPTION_ERROR, self._perception_reason
         if self._last_frame is None:
             if now - self.started > self.stale_after_s:
                 return Health.STALE, "no frame yet"

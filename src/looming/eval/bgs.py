@@ -34,9 +34,11 @@ from looming.eval.common import (
     read_grey,
     require_dir,
     require_file,
+    stopped,
     table,
 )
 from looming.eval.metrics import Confusion, binary_scores, confusion
+from looming.outputs import whole_step
 from looming.perception.foreground import Foreground
 
 log = logging.getLogger(__name__)
@@ -145,35 +147,49 @@ def evaluate_foreground(path: str | Path, config: Config | None = None,
     scores = {v: VariantScore() for v in VARIANTS}
     curves: dict[str, list[float]] = {v: [] for v in VARIANTS}
     frames = range(video.first, video.last + 1)
-    for n in tqdm(frames, desc="foreground", unit="frame", disable=not progress):
-        grey = read_grey(video.input_path(n))
-        if grey.shape != video.roi.shape:
-            raise DatasetError(
-                f"{video.input_path(n)} is {grey.shape[1]}x{grey.shape[0]} but ROI.bmp is "
-                f"{video.roi.shape[1]}x{video.roi.shape[0]}"
-            )
-        masks: dict[str, np.ndarray] = {}
-        for method, stage in stages.items():
-            masks[f"{method}+filter"] = stage.apply(grey, filter_contours_=True)
-            masks[method] = stage.raw if stage.raw is not None else masks[f"{method}+filter"]
-        if n < video.first_scored:
-            continue
-        gt_path = video.gt_path(n)
-        if not gt_path.is_file():
-            raise DatasetError(f"{gt_path} is missing: a {LAYOUT} folder needs a mask per "
-                               f"scored frame")
-        gt = read_grey(gt_path)
-        if gt.shape != video.roi.shape:
-            raise DatasetError(
-                f"the ground-truth mask {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the frames "
-                f"and ROI.bmp are {video.roi.shape[1]}x{video.roi.shape[0]}"
-            )
-        for v in VARIANTS:
-            c = score_mask(masks[v], gt, video.roi)
-            scores[v].add(c)
-            if c.total:
-                curves[v].append(100.0 * (c.fp + c.fn) / c.total)
+    scored = 0
+    try:
+        for n in tqdm(frames, desc="foreground", unit="frame", disable=not progress):
+            with whole_step():  # the four variants score a frame together, or none does
+                scored += _frame(video, n, stages, scores, curves)
+    except KeyboardInterrupt as exc:  # a stop signal: the report of the frames scored
+        raise stopped(exc, lambda: _report(video, cfg, scores, curves), "foreground",
+                      "Foreground", scored, video.last - video.first_scored + 1,
+                      "frames") from None
     return _report(video, cfg, scores, curves)
+
+
+def _frame(video: CdnetVideo, n: int, stages: dict[str, Foreground],
+           scores: dict[str, VariantScore], curves: dict[str, list[float]]) -> bool:
+    """Run frame ``n`` through the stages and score it when it is in the temporal ROI (True)."""
+    grey = read_grey(video.input_path(n))
+    if grey.shape != video.roi.shape:
+        raise DatasetError(
+            f"{video.input_path(n)} is {grey.shape[1]}x{grey.shape[0]} but ROI.bmp is "
+            f"{video.roi.shape[1]}x{video.roi.shape[0]}"
+        )
+    masks: dict[str, np.ndarray] = {}
+    for method, stage in stages.items():
+        masks[f"{method}+filter"] = stage.apply(grey, filter_contours_=True)
+        masks[method] = stage.raw if stage.raw is not None else masks[f"{method}+filter"]
+    if n < video.first_scored:
+        return False
+    gt_path = video.gt_path(n)
+    if not gt_path.is_file():
+        raise DatasetError(f"{gt_path} is missing: a {LAYOUT} folder needs a mask per "
+                           f"scored frame")
+    gt = read_grey(gt_path)
+    if gt.shape != video.roi.shape:
+        raise DatasetError(
+            f"the ground-truth mask {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the frames "
+            f"and ROI.bmp are {video.roi.shape[1]}x{video.roi.shape[0]}"
+        )
+    for v in VARIANTS:
+        c = score_mask(masks[v], gt, video.roi)
+        scores[v].add(c)
+        if c.total:
+            curves[v].append(100.0 * (c.fp + c.fn) / c.total)
+    return True
 
 
 def _report(video: CdnetVideo, cfg: Config, scores: dict[str, VariantScore],

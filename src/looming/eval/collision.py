@@ -55,10 +55,12 @@ from looming.eval.common import (
     read_grey,
     require_dir,
     require_file,
+    stopped,
     table,
 )
 from looming.eval.metrics import binary_scores, confusion, roc_auc, roc_curve
 from looming.eval.onsets import Onset
+from looming.outputs import prepare_dir
 from looming.perception.pipeline import Pipeline
 from looming.types import Command
 
@@ -250,8 +252,13 @@ def evaluate_collision(path: str | Path | list[str | Path] | tuple[str | Path, .
     runs = []
     with tqdm(total=sum(len(s.paths) for s in seqs), desc="collision", unit="frame",
               disable=not progress) as bar:
-        for seq in seqs:
-            runs.append(run_sequence(seq, cfg, mode, fps, bar, gap=gap, pictures=onsets))
+        try:
+            for seq in seqs:
+                runs.append(run_sequence(seq, cfg, mode, fps, bar, gap=gap, pictures=onsets))
+        except KeyboardInterrupt as exc:  # a stop signal: the report of the finished sequences
+            raise stopped(exc, lambda: _report([Path(p) for p in roots], runs, Mode.parse(mode),
+                                               fps, clear_s, gap),
+                          "collision", "Collision", len(runs), len(seqs), "sequences") from None
     return _report([Path(p) for p in roots], runs, Mode.parse(mode), fps, clear_s, gap)
 
 
@@ -272,10 +279,9 @@ class CollisionReport(Report):
         written = super().write(out_dir)
         folder = Path(out_dir) / "onsets"
         if folder.is_dir():  # the pictures of an earlier run would mislead
-            for old in folder.glob("*.png"):
-                old.unlink()
+            prepare_dir(folder, ("*.png",))
         if self.pictures:
-            folder.mkdir(exist_ok=True)
+            prepare_dir(folder)
             written.append(folder)  # one entry for the folder, not one per picture
         for filename, image in self.pictures:
             p = folder / filename

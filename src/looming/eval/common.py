@@ -8,18 +8,19 @@ and its plots (matplotlib, Agg backend, PNG).
 
 from __future__ import annotations
 
-import json
+import contextlib
 import math
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError, cause
+from looming.errors import LoomingError, cause, ended_by
+from looming.outputs import output_error, prepare_dir, write_json
 
 
 class DatasetError(LoomingError):
@@ -197,28 +198,63 @@ class Report:
         """The sections as plain text, for the terminal."""
         return "\n\n".join(f"{heading}\n{text}" for heading, text in self.sections)
 
+    @property
+    def ended(self) -> str:
+        """How the evaluation ended: ``complete``, or the stop signal (``SIGINT``, ...)."""
+        return str(self.data.get("ended", "complete"))
+
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Write ``<name>.json``, ``<name>.md`` and the plots into ``out_dir``; return the paths."""
-        out = Path(out_dir)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise LoomingError(f"cannot create the output folder {out}: {exc.strerror}") from None
+        """Write ``<name>.json``, ``<name>.md`` and the plots into ``out_dir``; return the paths.
+        Each file is replaced whole (a reader never sees a part of it)."""
+        out = prepare_dir(out_dir)
         written = []
+        self.data.setdefault("ended", "complete")
         jpath = out / f"{self.name}.json"
-        jpath.write_text(json.dumps(_clean(self.data), indent=2) + "\n", encoding="utf-8")
+        write_json(jpath, _clean(self.data), indent=2)
         written.append(jpath)
         mpath = out / f"{self.name}.md"
-        mpath.write_text(self.markdown(), encoding="utf-8")
+        write_text(mpath, self.markdown())
         written.append(mpath)
         import matplotlib.pyplot as plt
 
         for filename, fig in self.plots:
             p = out / filename
-            fig.savefig(p, dpi=110, bbox_inches="tight")
-            plt.close(fig)
+            try:
+                fig.savefig(p, dpi=110, bbox_inches="tight")
+            except OSError as exc:
+                raise output_error(p, exc) from None
+            finally:
+                plt.close(fig)
             written.append(p)
         return written
+
+
+def write_text(path: Path, text: str) -> None:
+    """``text`` into ``path``, replaced whole (a temporary file renamed over it)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise output_error(path, exc) from None
+
+
+def stopped(exc: KeyboardInterrupt, build: Callable[[], Report | None], name: str, title: str,
+            done: int, planned: int, unit: str) -> KeyboardInterrupt:
+    """``exc`` (a stop signal, :class:`~looming.errors.Stopped`) carrying ``exc.report``: the
+    report over the ``done`` of ``planned`` ``unit`` (``sequences``, ``frames``) that finished
+    before it, marked ``ended`` with the signal's name, for the caller to write. ``build`` makes
+    the report of what finished (``None``: too little for one). Raise what it returns."""
+    how = ended_by(exc)
+    rep = (build() if done else None) or Report(name, title)
+    rep.data["ended"] = how
+    rep.data["done"] = {unit: done, "planned": planned}
+    rep.sections.insert(0, ("Stopped", f"Stopped by {how} after {done} of {planned} {unit}: "
+                            "the figures are over those only."))
+    exc.report = rep  # type: ignore[attr-defined]
+    return exc
 
 
 def new_figure(width_in: float = 6.0, height_in: float = 4.0, rows: int = 0):  # type: ignore[no-untyped-def]

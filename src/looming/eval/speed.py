@@ -30,6 +30,7 @@ from looming.eval.common import (
     Report,
     new_figure,
     shared_data_file,
+    stopped,
     table,
 )
 from looming.perception.pipeline import STAGES, Pipeline
@@ -140,10 +141,15 @@ def evaluate_speed(config: Config | None = None, mode: Mode | str = Mode.PROPOSE
         frames, fps, source = synthetic_scene(n_frames), 30.0, "synthetic textured scene"
     base = config or Config()
     rows = {}
-    for budget in tqdm(budgets, desc="speed", unit="budget", disable=not progress):
-        cfg = base.copy()
-        cfg.features.max_corners = int(budget)
-        rows[int(budget)] = measure(frames, fps, cfg, mode)
+    try:
+        for budget in tqdm(budgets, desc="speed", unit="budget", disable=not progress):
+            cfg = base.copy()
+            cfg.features.max_corners = int(budget)
+            rows[int(budget)] = measure(frames, fps, cfg, mode)
+    except KeyboardInterrupt as exc:  # a stop signal: the report of the budgets measured
+        raise stopped(exc, lambda: _report(rows, source, len(frames), frames[0].shape,
+                                           Mode.parse(mode)),
+                      "speed", "Speed", len(rows), len(budgets), "budgets") from None
     return _report(rows, source, len(frames), frames[0].shape, Mode.parse(mode))
 
 

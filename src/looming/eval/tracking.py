@@ -34,6 +34,7 @@ from looming.eval.common import (
     read_grey,
     require_dir,
     require_file,
+    stopped,
     table,
 )
 from looming.perception.clustering import Clustering
@@ -222,17 +223,26 @@ def evaluate_tracking(path: str | Path, config: Config | None = None, tolerance_
     results: dict[str, TrackScore] = {}
     sweep: dict[int, TrackScore] = {}
     overlay = None
-    for kind, key in tqdm(jobs, desc="tracking", unit="run", disable=not progress):
-        if kind == "setting":
-            fg, cl, _ = settings[key]  # type: ignore[index]
-            score, pts, nxt, status = track_points(pair, cfg, fg, cl, tolerance_px)
-            results[str(key)] = score
-            if key == "fg+clust" or (overlay is None and key == "clust"):
-                overlay = (str(key), pts, nxt, status)
-        else:
-            c = cfg.copy()
-            c.tracking.max_level = int(key)
-            sweep[int(key)] = track_points(pair, c, False, True, tolerance_px)[0]
+    try:
+        for kind, key in tqdm(jobs, desc="tracking", unit="run", disable=not progress):
+            if kind == "setting":
+                fg, cl, _ = settings[key]  # type: ignore[index]
+                score, pts, nxt, status = track_points(pair, cfg, fg, cl, tolerance_px)
+                results[str(key)] = score
+                if key == "fg+clust" or (overlay is None and key == "clust"):
+                    overlay = (str(key), pts, nxt, status)
+            else:
+                c = cfg.copy()
+                c.tracking.max_level = int(key)
+                sweep[int(key)] = track_points(pair, c, False, True, tolerance_px)[0]
+    except KeyboardInterrupt as exc:  # a stop signal: the report of the runs done
+        def partial() -> Report | None:  # the headline needs the clust (or fg+clust) run
+            if "clust" not in results and "fg+clust" not in results:
+                return None
+            return _report(pair, cfg, tolerance_px, settings, results, sweep, overlay)
+
+        raise stopped(exc, partial, "tracking", f"Tracking on {pair.folder.name}",
+                      len(results) + len(sweep), len(jobs), "runs") from None
     rep = _report(pair, cfg, tolerance_px, settings, results, sweep, overlay)
     if pair.warmup:
         mask, raw = foreground_mask(pair, cfg)

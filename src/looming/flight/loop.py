@@ -57,7 +57,7 @@ from looming.control.failsafe import FailSafe, Health, SafeOutput
 from looming.errors import LoomingError
 from looming.flight.clock import SimClock, WallClock
 from looming.outputs import JsonlWriter, prepare_dir, write_json
-from looming.sources.base import Frame, Source
+from looming.sources.base import Frame, Source, size_problem
 from looming.sources.mailbox import LatestFrame
 from looming.stats import RunStats
 from looming.types import Command, ControlOutput, FrameResult, Velocity
@@ -119,8 +119,8 @@ class FrameEvent:
         t_s: loop time since the start of the flight, s (wall or simulated).
         record: the ``frames.jsonl`` line for this frame.
         error: the pipeline's exception as text, ``""`` if none.
-        skipped: why the frame was not processed (``"repeated"``, ``"blank"``, ``"empty"``),
-            ``""`` if it was.
+        skipped: why the frame was not processed (``"repeated"``, ``"blank"``, ``"empty"``,
+            ``"refused"``: a size looming does not take), ``""`` if it was.
     """
 
     frame: Frame
@@ -247,6 +247,10 @@ class FlightLoop:
         self.perception_errors = 0
         self.repeated_frames = 0
         self.blank_frames = 0
+        #: frames refused for their size (:func:`~looming.sources.base.size_problem`), and the
+        #: sentence naming the first, ``""`` if none
+        self.refused_frames = 0
+        self.refused = ""
         self.first_hover: dict[str, Any] | None = None
         self.land_reason = ""
         self.land_error = ""
@@ -381,6 +385,25 @@ class FlightLoop:
             except Exception:
                 log.exception("an output observer failed on frame %d", frame.index)
 
+    def _refuse(self, frame: Frame, problem: str, stats: RunStats | None) -> None:
+        """A frame of a size looming does not take: no decision from it, and perception counts as
+        failed (hover at once, land when it lasts), as when the pipeline raises."""
+        reason = f"frames of {problem}"
+        self.refused_frames += 1
+        if stats is not None:
+            stats.skipped += 1
+            stats.skip_reason = f"frames of {problem}"
+        if not self.refused:
+            self.refused = f"{self.source.name}: frame {frame.index} is {problem}"
+            log.error("%s: hovering", self.refused)
+        with self._lock:
+            self.failsafe.perception(False, reason)
+        safe = self._decide()
+        sent = self._send(safe)
+        self._emit(frame, None, safe, sent, {"frame": frame.index, "t_s": round(frame.t_s, 6),
+                                             "refused": problem, "sent": _sent_json(safe, sent)},
+                   error=reason, skipped="refused")
+
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""
         if not self._started:  # wait_first_frame: the flight starts now
@@ -395,6 +418,10 @@ class FlightLoop:
         self._last_frame_index = frame.index
         image = frame.image
         skipped = ""
+        problem = size_problem(image) if image is not None and image.size else ""
+        if problem:  # refused (as looming run refuses it): hover, then land, as a broken pipeline
+            self._refuse(frame, problem, stats)
+            return
         if image is None or image.size == 0:
             skipped = "empty"
         elif repeats(image, self._last_image) or frame.t_s == self._last_stamp:
@@ -590,6 +617,8 @@ class FlightLoop:
             "perception_errors": self.perception_errors,
             "repeated_frames": self.repeated_frames,
             "blank_frames": self.blank_frames,
+            "refused_frames": self.refused_frames,
+            "refused": self.refused,
             "dropped_frames": self.mailbox.dropped,
             "first_fault": self.first_hover,
             "land_reason": self.land_reason,

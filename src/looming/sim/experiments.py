@@ -8,17 +8,18 @@ Runs are independent, so they go to a process pool (each worker has its own Pand
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from looming.config import Config, Mode, from_dict, to_dict
+from looming.errors import LoomingError, OutputError, cause, ended_by
+from looming.outputs import prepare_dir, write_json
+from looming.pool import StoppablePool
 from looming.sim import runner
 from looming.sim.metrics import flight_costs
 from looming.sim.plots import paths_png
@@ -49,6 +50,8 @@ THESIS = {
     "two-cars": {"proposed": 8, "no-foreground": 2, "flow-only": 5, "template-only": 0},
 }
 THESIS_RUNS = 5
+#: what ``looming experiments`` writes; an earlier run's files are removed first.
+EXPERIMENT_OUTPUTS = ("experiments.json", "experiments.md", "paths_*.png")
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,10 @@ def _fly(job: _Job) -> tuple[str, str, dict[str, Any]]:
     return job.scenario, job.mode, res
 
 
+def _fly_numbered(item: tuple[int, _Job]) -> tuple[str, str, dict[str, Any]]:
+    return _fly(item[1])
+
+
 def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | None = None,
                     config: Config | None = None, workers: int | None = None,
                     scenarios: tuple[str, ...] | None = None, modes: tuple[Mode, ...] = MODES,
@@ -78,32 +85,74 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
                     seeds: tuple[int | None, ...] | None = None) -> dict[str, Any]:
     """Fly every experiment under every mode; write ``experiments.json``/``.md`` and path plots
     to ``out`` when given. ``progress(done, total)`` is called after each run. ``seeds`` flies
-    ``runs`` runs with each seed (``None``: the scenario's own); default ``(seed,)``."""
+    ``runs`` runs with each seed (``None``: the scenario's own); default ``(seed,)``.
+
+    Stopped (a stop signal, :class:`~looming.errors.Stopped`) or failed part of the way, it
+    writes the runs that finished, with ``ended`` (``SIGINT``, ``SIGTERM``, ``SIGHUP``,
+    ``error``) and ``runs_done`` of ``runs_planned``, then lets the exception go on; the pool's
+    workers are stopped at once."""
     cfg = to_dict(config or Config())
     names = scenarios or tuple(e[0] for e in EXPERIMENTS)
     seed_list = seeds if seeds else (seed,)
     jobs = [_Job(s, m.value, k, sd, cfg) for s in names for m in modes for sd in seed_list
             for k in range(runs)]
     workers = workers or min(2, os.cpu_count() or 1)
-    results: dict[str, dict[str, list[dict[str, Any]]]] = {
-        s: {m.value: [] for m in modes} for s in names}
+    folder = prepare_dir(out, EXPERIMENT_OUTPUTS) if out is not None else None
     t0 = time.perf_counter()
-    done = 0
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for s, m, r in pool.map(_fly, jobs):
-                results[s][m].append(r)
-                done += 1
-                if progress:
-                    progress(done, len(jobs))
-    else:
-        for job in jobs:
-            s, m, r = _fly(job)
-            results[s][m].append(r)
-            done += 1
-            if progress:
-                progress(done, len(jobs))
-    wall = time.perf_counter() - t0
+    finished: dict[int, dict[str, Any]] = {}  # job number -> its run
+
+    def report_of(ended: str) -> dict[str, Any]:
+        results: dict[str, dict[str, list[dict[str, Any]]]] = {
+            s: {m.value: [] for m in modes} for s in names}
+        for i in sorted(finished):  # in the jobs' order, whatever order they finished in
+            results[jobs[i].scenario][jobs[i].mode].append(finished[i])
+        return {"runs_per_cell": runs, "seed": seed,
+                "wall_time_s": round(time.perf_counter() - t0, 1), "workers": workers,
+                "ended": ended, "runs_planned": len(jobs), "runs_done": len(finished),
+                "table": _table(names, modes, results), "results": results}
+
+    written = {"at": -1e9, "cost": 0.0}
+
+    def done(i: int, run: dict[str, Any]) -> None:
+        finished[i] = run
+        # the runs so far, on disk (a crash or kill -9 keeps them): after the first run, then
+        # at most every 2 s, and never more than a tenth of the time (the file grows)
+        now = time.perf_counter()
+        if folder is not None and now - written["at"] >= max(2.0, 10 * written["cost"]):
+            write_json(folder / "experiments.json", report_of("running"))
+            written.update(at=now, cost=time.perf_counter() - now)
+        if progress:
+            progress(len(finished), len(jobs))
+
+    failure: BaseException | None = None
+    try:
+        if workers > 1:
+            # a stop signal kills the workers at once; the runs handed back are kept
+            with StoppablePool(workers) as pool:
+                for (i, _), fut in pool.as_done(_fly_numbered, list(enumerate(jobs))):
+                    done(i, fut.result()[2])
+        else:
+            for i, job in enumerate(jobs):
+                done(i, _fly(job)[2])
+    except BaseException as exc:  # a stop signal or an error: the finished runs are written
+        failure = exc
+    report = report_of(ended_by(failure))
+    if isinstance(failure, LoomingError):
+        report["error"] = str(failure)
+    if folder is not None:
+        try:
+            write(report, folder)
+        except LoomingError:
+            if failure is None:
+                raise
+            log.error("%s could not be written", folder / "experiments.json")
+    if failure is not None:
+        raise failure
+    return report
+
+
+def _table(names: tuple[str, ...], modes: tuple[Mode, ...],
+           results: dict[str, dict[str, list[dict[str, Any]]]]) -> list[dict[str, Any]]:
     table = []
     for s in names:
         for m in modes:
@@ -119,11 +168,7 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
                 if s in THESIS else None,
                 **_costs(rs), **_failsafe(rs, s),
             })
-    report = {"runs_per_cell": runs, "seed": seed, "wall_time_s": round(wall, 1),
-              "workers": workers, "table": table, "results": results}
-    if out is not None:
-        write(report, Path(out))
-    return report
+    return table
 
 
 def _median(xs: list[float]) -> float | None:
@@ -245,9 +290,15 @@ def markdown(report: dict[str, Any]) -> str:
 
 
 def write(report: dict[str, Any], out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "experiments.json").write_text(json.dumps(report, indent=1), encoding="utf-8")
-    (out / "experiments.md").write_text(markdown(report), encoding="utf-8")
+    """``experiments.json`` and ``.md`` (each replaced whole) and the path plots."""
+    write_json(out / "experiments.json", report)
+    md = out / "experiments.md"
+    tmp = md.with_name(f".{md.name}.tmp")
+    try:
+        tmp.write_text(markdown(report), encoding="utf-8")
+        os.replace(tmp, md)
+    except OSError as exc:
+        raise OutputError(f"cannot write {md}: {cause(exc)}") from None
     for s, by_mode in report["results"].items():
         sc = load(s)
         for m, rs in by_mode.items():

@@ -12,7 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from looming.errors import LoomingError
+from looming.errors import LoomingError, OutputError
+from looming.outputs import DiskGuard
 from looming.types import FrameResult
 
 
@@ -54,15 +55,35 @@ def _overlay():  # type: ignore[no-untyped-def]
 
 
 class VideoWriter:
-    """Writes annotated frames to an ``.mp4`` (``mp4v``) as they come (``on_frame`` of a run)."""
+    """Writes annotated frames to an ``.mp4`` (``mp4v``) as they come (``on_frame`` of a run).
 
-    def __init__(self, path: str | Path, fps: float) -> None:
+    With a ``guard`` (:class:`~looming.outputs.DiskGuard`) the free space is checked before each
+    frame: on a disk about to fill up the video is finished there (playable, ``frames`` long)
+    and :attr:`error` holds the sentence; later frames are not written. (The flight loop keeps
+    flying when an output fails: the caller reads :attr:`error` after the run.)
+    """
+
+    def __init__(self, path: str | Path, fps: float, guard: DiskGuard | None = None) -> None:
         self.path = Path(path)
         self.fps = fps
+        self.guard = guard
         self._writer: cv2.VideoWriter | None = None
         self._draw = _overlay()
+        #: frames written
+        self.frames = 0
+        #: why the video was cut short (a full disk), ``None`` if it was not
+        self.error: OutputError | None = None
 
     def __call__(self, frame_bgr: np.ndarray, result: FrameResult | None) -> None:
+        if self.error is not None:
+            return
+        if self.guard is not None:
+            try:
+                self.guard.check(f"frame {self.frames} of {self.path.name}")
+            except OutputError as exc:
+                self.error = exc
+                self.close()  # while there is room for the index
+                return
         img = self._draw(frame_bgr, result) if result is not None else frame_bgr
         if self._writer is None:
             h, w = img.shape[:2]
@@ -71,6 +92,7 @@ class VideoWriter:
             if not self._writer.isOpened():
                 raise LoomingError(f"cannot write the video {self.path}")
         self._writer.write(img)
+        self.frames += 1
 
     def close(self) -> None:
         if self._writer is not None:

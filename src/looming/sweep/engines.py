@@ -12,13 +12,12 @@ import itertools
 import logging
 import multiprocessing
 import os
-import signal
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 from looming.errors import LoomingError, require
+from looming.pool import StoppablePool, window
 from looming.sweep.tasks import failure, run_task
 
 log = logging.getLogger(__name__)
@@ -26,17 +25,9 @@ log = logging.getLogger(__name__)
 OnRecord = Callable[[dict[str, Any]], None]
 
 
-def window(workers: int) -> int:
-    """Tasks handed out at a time: enough to keep every worker busy while results travel back,
-    few enough that a sweep of a million tasks holds only these in memory and in the queue."""
-    return 2 * workers + 8
-
-
 def _init_worker() -> None:
-    # Ctrl-C is the driver's to handle (it stops the pool); a worker that saw it would report
-    # an interrupted task as its result
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
     # each worker is one core: keep the numeric libraries from starting threads of their own
+    # (the stop signals are the driver's: looming.pool.quiet_worker)
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
@@ -69,33 +60,19 @@ class ProcessEngine:
             return
         t0 = time.perf_counter()
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)), mp_context=ctx,
-                                   initializer=_init_worker)
-        try:
-            queue = iter(tasks)
-            pending: dict[Future[dict[str, Any]], dict[str, Any]] = {}
-            for t in itertools.islice(queue, window(self.workers)):
-                pending[pool.submit(run_task, t)] = t
+        # a stop signal kills the workers at once: the running tasks are lost (a rerun does
+        # them), the stored ones are kept
+        with StoppablePool(min(self.workers, len(tasks)), mp_context=ctx,
+                           initializer=_init_worker) as pool:
+            results = pool.as_done(run_task, tasks)
             self.startup_s = time.perf_counter() - t0
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for t in itertools.islice(queue, len(done)):
-                    pending[pool.submit(run_task, t)] = t
-                for fut in done:
-                    task = pending.pop(fut)
-                    try:
-                        rec = fut.result()
-                    except Exception as exc:  # the worker died (a crash, the OOM killer)
-                        rec = failure(task, f"the worker process died: {type(exc).__name__}: "
-                                      f"{exc}")
-                    on_record(rec)
-        except KeyboardInterrupt:
-            # stop now: the running tasks are lost (a rerun does them), the stored ones are kept
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.terminate()
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            for task, fut in results:
+                try:
+                    rec = fut.result()
+                except Exception as exc:  # the worker died (a crash, the OOM killer)
+                    rec = failure(task, f"the worker process died: {type(exc).__name__}: "
+                                  f"{exc}")
+                on_record(rec)
 
 
 class RayEngine:

@@ -13,6 +13,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from looming.errors import ended_by
 from looming.sweep.engines import ProcessEngine, RayEngine, SerialEngine
 from looming.sweep.plots import axis_plots
 from looming.sweep.spec import Spec
@@ -88,11 +89,11 @@ def run_sweep(spec: Spec, out: str | Path, engine: Engine | None = None,
             if on_record is not None:
                 on_record(task, rec)
 
-        interrupted = False
+        stop: KeyboardInterrupt | None = None
         try:
             engine.run(todo, record)
-        except KeyboardInterrupt:
-            interrupted = True
+        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: write what is stored
+            stop = exc
         wall = time.perf_counter() - t0
         meta = {"name": spec.name, "spec": str(spec.path), "code": code_version(),
                 "engine": engine.name, "workers": engine.workers,
@@ -101,7 +102,7 @@ def run_sweep(spec: Spec, out: str | Path, engine: Engine | None = None,
                 "planned": len(tasks),
                 "skipped": skipped, "ran": ran, "wall_s": round(wall, 3),
                 "load_start": load_start, "load_end": _load(), "cpus": os.cpu_count(),
-                "interrupted": interrupted,
+                "interrupted": stop is not None, "ended": ended_by(stop),
                 "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
         df = task_frame(tasks, records, spec.axes)
         summary = summary_frame(df, spec.axes)
@@ -110,7 +111,7 @@ def run_sweep(spec: Spec, out: str | Path, engine: Engine | None = None,
         written = write_tables(out, df, summary, md)
         write_atomic(out / "sweep.json", (json.dumps(meta, indent=1) + "\n").encode())
         written += [out / "sweep.json", *(out / p for p in plots)]
-    if interrupted:
-        raise KeyboardInterrupt
+    if stop is not None:
+        raise stop
     failed = int((df["status"] == "failed").sum())
     return SweepResult(out, len(tasks), skipped, ran, failed, wall, summary, df, written, meta)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from looming.config import Config, Mode, from_dict, keys, load_toml, parse_override
-from looming.errors import ConfigError, LoomingError
+from looming.errors import ConfigError, LoomingError, read_user_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -58,6 +58,9 @@ _TABLE_KEYS = {
     "probe": ("tasks", "sleep_s"),
 }
 SCENARIO_SEED = "scenario"
+#: the most tasks, settings and workers a sweep takes (past them the plan alone costs minutes and
+#: gigabytes); seeds are numpy's (non-negative, 32 bits), as for ``looming sim --seed``.
+MAX_TASKS, MAX_SETTINGS, MAX_WORKERS, MAX_SEED = 100_000, 100_000, 256, 2**32 - 1
 
 
 @dataclass(frozen=True)
@@ -204,10 +207,15 @@ def _check_value(ctx: _Ctx, table: str, key: str, value: Any, base: Config) -> N
         raise ctx.error(table, key, str(exc).replace(f"{key} ", "", 1)) from None
 
 
-def _int(ctx: _Ctx, table: str, key: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise ctx.error(table, key, f"must be an integer of at least {lo}, got {value!r}")
+def _int(ctx: _Ctx, table: str, key: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ctx.error(table, key, f"must be an integer in [{lo}, {hi}], got {_short(value)}")
     return value
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _list(ctx: _Ctx, table: str, key: str, value: Any) -> list[Any]:
@@ -227,8 +235,8 @@ def _known(ctx: _Ctx, table: str, data: dict[str, Any], allowed: tuple[str, ...]
 def _random_settings(ctx: _Ctx, data: dict[str, Any], base: Config) -> list[dict[str, Any]]:
     if "samples" not in data:
         raise ctx.error("random", "", "needs samples = N, the number of settings to draw")
-    n = _int(ctx, "random", "samples", data["samples"], 1)
-    seed = _int(ctx, "random", "seed", data.get("seed", 0), 0)
+    n = _int(ctx, "random", "samples", data["samples"], 1, MAX_SETTINGS)
+    seed = _int(ctx, "random", "seed", data.get("seed", 0), 0, MAX_SEED)
     axes = _flatten(ctx, "random", data, leaf_ok=("samples", "seed"))
     if not axes:
         raise ctx.error("random", "", "names no parameter to draw (key = [lo, hi])")
@@ -295,6 +303,9 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
     name = sweep.get("name", p.stem)
     if not isinstance(name, str):
         raise ctx.error("sweep", "name", f"must be a string, got {name!r}")
+    if not name.strip() or any(c in name for c in "/\\\0") or name.strip(".") == "":
+        raise ctx.error("sweep", "name", "must be a name (it names the output folder "
+                        f"out/sweep-NAME), not empty or a path, got {name!r}")
     modes_raw = sweep.get("modes", ["proposed"])
     modes = []
     for m in _list(ctx, "sweep", "modes", modes_raw):
@@ -314,7 +325,7 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
             raise ctx.error("sweep", "config", str(exc)) from None
     workers = None
     if "workers" in sweep:
-        workers = _int(ctx, "sweep", "workers", sweep["workers"], 1)
+        workers = _int(ctx, "sweep", "workers", sweep["workers"], 1, MAX_WORKERS)
 
     fixed = _flatten(ctx, "set", data.get("set", {}))
     for k, v in fixed.items():
@@ -351,6 +362,12 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
             if k in axes or k in fixed:
                 raise ctx.error(table, k, "is set twice (in [set], [grid], [zip] or [random])")
             axes.append(k)
+    n_settings = math.prod(len(v) for v in grid.values()) * max(1, next(iter(lengths.values()), 0)) \
+        * len(random)
+    if n_settings > MAX_SETTINGS:
+        table = "grid" if grid else ("zip" if zipped else "random")
+        raise ctx.error(table, "", f"makes {n_settings:,} settings, more than a sweep takes "
+                        f"({MAX_SETTINGS:,}): use fewer values, or [random] samples")
     combos_grid = [dict(zip(grid, vs, strict=True)) for vs in itertools.product(*grid.values())]
     n_zip = next(iter(lengths.values()), 0)
     combos_zip = [{k: zipped[k][i] for k in zipped} for i in range(n_zip)] or [{}]
@@ -388,12 +405,13 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
         for s in _list(ctx, "flights", "seeds", fl.get("seeds", [SCENARIO_SEED])):
             if s == SCENARIO_SEED:
                 seeds.append(None)
-            elif isinstance(s, int) and not isinstance(s, bool) and s >= 0:
+            elif isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED:
                 seeds.append(s)
             else:
-                raise ctx.error("flights", "seeds", f"must hold integers >= 0 or "
-                                f"\"{SCENARIO_SEED}\" (the scenario's own seed), got {s!r}")
-        runs = _int(ctx, "flights", "runs", fl.get("runs", 1), 1)
+                raise ctx.error("flights", "seeds", f"must hold integers in [0, {MAX_SEED}] or "
+                                f"\"{SCENARIO_SEED}\" (the scenario's own seed), got "
+                                f"{_short(s)}")
+        runs = _int(ctx, "flights", "runs", fl.get("runs", 1), 1, MAX_TASKS)
 
     evals = []
     raw_evals = data.get("eval", [])
@@ -446,7 +464,7 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
     if "probe" in data:
         pr = data["probe"]
         _known(ctx, "probe", pr, _TABLE_KEYS["probe"])
-        probe_tasks = _int(ctx, "probe", "tasks", pr.get("tasks", 0), 1)
+        probe_tasks = _int(ctx, "probe", "tasks", pr.get("tasks", 0), 1, MAX_TASKS)
         probe_sleep = pr.get("sleep_s", 0.0)
         if (isinstance(probe_sleep, bool) or not isinstance(probe_sleep, (int, float))
                 or not 0 <= probe_sleep <= 3600):
@@ -454,6 +472,13 @@ def parse(text: str, path: str | Path = "<sweep>", overrides: list[str] | None =
                             f"{probe_sleep!r}")
     if not scenarios and not evals and not probe_tasks:
         raise SpecError(f"{p}: nothing to run: add [flights], [[eval]] or [probe]")
+    per_setting = len(scenarios) * len(seeds) * runs + sum(
+        1 if ev.pooled else len(ev.datasets) for ev in evals)
+    n_tasks = len(settings) * len(modes) * per_setting + probe_tasks
+    if n_tasks > MAX_TASKS:
+        raise SpecError(f"{p}: the sweep makes {n_tasks:,} tasks, more than one sweep takes "
+                        f"({MAX_TASKS:,}): split it into several files, or use fewer settings, "
+                        "seeds or runs")
     return Spec(path=p, name=name, modes=tuple(modes), base=base, axes=tuple(axes),
                 settings=tuple(settings), scenarios=tuple(scenarios), seeds=tuple(seeds),
                 runs=runs, evals=tuple(evals), probe_tasks=probe_tasks,
@@ -464,11 +489,9 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Spec:
     """Read and validate a sweep file (``overrides``: ``stage.key=value`` added to ``[set]``)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"sweep file not found: {p}") from None
-    except OSError as exc:
-        raise SpecError(f"cannot read the sweep file {p}: {exc.strerror}") from None
+        text = read_user_text(p, "sweep file")
+    except ConfigError as exc:
+        raise SpecError(str(exc)) from None
     return parse(text, p, overrides)
 
 
