@@ -15,12 +15,16 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import os
 import signal
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+#: prctl(2): the signal a process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
 
 
 def window(workers: int) -> int:
@@ -29,13 +33,23 @@ def window(workers: int) -> int:
     return 2 * workers + 8
 
 
-def quiet_worker() -> None:
+def quiet_worker(driver_pid: int | None = None) -> None:
     """A pool worker's initializer: SIGINT and SIGHUP are the driver's to handle; SIGTERM kills
-    (its default, also when the worker was forked from a process that handles it)."""
+    (its default, also when the worker was forked from a process that handles it); and on Linux
+    the worker is killed when the driver dies (``PR_SET_PDEATHSIG``), so a driver killed with
+    ``kill -9`` leaves no worker flying on (``driver_pid``: the driver's process id, to tell
+    whether it died before this worker got here)."""
     for name in ("SIGINT", "SIGHUP"):
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):  # no libc prctl: the worker outlives a kill -9
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if driver_pid is not None and os.getppid() != driver_pid:  # the driver died already
+        os._exit(1)
 
 
 def kill_workers(pool: ProcessPoolExecutor) -> None:
@@ -61,7 +75,8 @@ class StoppablePool:
                  initializer: Callable[[], None] | None = None) -> None:
         self.workers = max(1, int(workers))
         self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp_context,
-                                         initializer=_init, initargs=(initializer,))
+                                         initializer=_init,
+                                         initargs=(initializer, os.getpid()))
 
     def as_done(self, fn: Callable[[T], Any], jobs: Iterable[T]) -> Iterator[tuple[T, Future[Any]]]:
         """``(job, future)`` for each job as it finishes (not in order), with at most
@@ -86,7 +101,7 @@ class StoppablePool:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _init(extra: Callable[[], None] | None) -> None:
-    quiet_worker()
+def _init(extra: Callable[[], None] | None, driver_pid: int) -> None:
+    quiet_worker(driver_pid)
     if extra is not None:
         extra()

@@ -21,11 +21,28 @@ from tests.eval.conftest import _write_sequence
 
 
 def children(pid: int) -> set[int]:
-    """The child processes of ``pid`` (Linux /proc), empty where that is not readable."""
+    """The worker processes of ``pid`` (Linux /proc: its children but multiprocessing's resource
+    tracker, which ends with it), empty where that is not readable."""
     try:
-        return {int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()}
+        kids = {int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()}
     except OSError:
         return set()
+    workers = set()
+    for kid in kids:
+        try:
+            if b"resource_tracker" not in Path(f"/proc/{kid}/cmdline").read_bytes():
+                workers.add(kid)
+        except OSError:
+            pass
+    return workers
+
+
+def gone_after(workers: set[int], limit_s: float = 5.0) -> float:
+    """Seconds until every process of ``workers`` has ended (at most ``limit_s``)."""
+    t0 = time.monotonic()
+    while [w for w in workers if alive(w)] and time.monotonic() - t0 < limit_s:
+        time.sleep(0.02)
+    return time.monotonic() - t0
 
 
 def alive(pid: int) -> bool:
@@ -130,24 +147,24 @@ def test_experiments_with_a_busy_pool_stop_at_once(tmp_path, signame):
     try:
         wait_for(proc, lambda: runs_done() >= 1, 300.0)
         workers = children(proc.pid)
-        t0 = time.monotonic()
         proc.send_signal(getattr(signal, signame))
-        _, err = proc.communicate(timeout=60)
-        stop_s = time.monotonic() - t0
+        stop_s = gone_after(workers)  # the pool, before the tables are written
+        _, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
+        for w in workers:
+            if alive(w):
+                os.kill(w, signal.SIGKILL)
     assert proc.returncode == EXIT[signame], err
     assert "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith(f"looming: stopped by {signame}; kept the ")
-    # a flight takes several seconds: the pool did not fly its other 8 runs first
-    assert stop_s < 15.0, f"took {stop_s:.1f} s to stop"
+    # a flight takes several seconds: the pool did not fly its other runs first
+    assert len(workers) == 2 and stop_s < 5.0, f"the workers took {stop_s:.1f} s to stop"
     doc = json.loads(result.read_text())
     assert doc["ended"] == signame and doc["runs_planned"] == 9
     assert 1 <= doc["runs_done"] < 9
     assert sum(row["runs"] for row in doc["table"]) == doc["runs_done"]
     assert (out / "experiments.md").exists()
-    time.sleep(0.5)
-    assert workers and not [w for w in workers if alive(w)], "worker processes left running"
 
 
 # -- looming sweep ---------------------------------------------------------------------------------
@@ -167,18 +184,46 @@ def test_sweep_with_a_busy_pool_stops_at_once_and_says_how(tmp_path, signame):
     try:
         wait_for(proc, lambda: stored() >= 3)
         workers = children(proc.pid)
-        t0 = time.monotonic()
+        at_signal = stored()
         proc.send_signal(getattr(signal, signame))
-        _, err = proc.communicate(timeout=60)
-        stop_s = time.monotonic() - t0
+        stop_s = gone_after(workers)  # the pool, before the tables are written
+        _, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
+        for w in workers:
+            if alive(w):
+                os.kill(w, signal.SIGKILL)
     assert proc.returncode == EXIT[signame], err
     assert "Traceback" not in err
     assert f"stopped by {signame}" in err.strip().splitlines()[-1]
-    assert stop_s < 10.0, f"took {stop_s:.1f} s to stop"
+    assert len(workers) >= 2 and stop_s < 5.0, f"the workers took {stop_s:.1f} s to stop"
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["ended"] == signame and meta["interrupted"] is True
-    assert 3 <= meta["ran"] < 60 and stored() == meta["ran"]
-    time.sleep(0.5)
-    assert workers and not [w for w in workers if alive(w)], "worker processes left running"
+    # at most the tasks under way when the signal came finished after it
+    assert at_signal <= meta["ran"] <= at_signal + 2 and stored() == meta["ran"]
+
+
+def test_the_workers_die_with_a_killed_sweep(tmp_path):
+    """kill -9 cannot be handled: the workers go with the driver (Linux), not on with its
+    tasks."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the workers follow their driver on Linux (PR_SET_PDEATHSIG)")
+    spec = tmp_path / "probe.toml"
+    spec.write_text("[probe]\ntasks = 4\nsleep_s = 60\n")  # tasks far longer than the test
+    out = tmp_path / "out"
+    proc = start(["sweep", str(spec), "--out", str(out), "--workers", "2", "--no-progress"])
+    workers: set[int] = set()
+    try:
+        wait_for(proc, lambda: len(children(proc.pid)) >= 2)
+        time.sleep(1.0)  # in their tasks
+        workers = children(proc.pid)
+        proc.kill()
+        proc.wait(timeout=10)
+        gone_after(workers, 15.0)  # a worker still loading goes when it gets to its tasks
+    finally:
+        proc.kill()
+        left = [w for w in workers if alive(w)]
+        for w in left:
+            os.kill(w, signal.SIGKILL)
+    assert len(workers) >= 2
+    assert not left, "worker processes outlived their driver"
