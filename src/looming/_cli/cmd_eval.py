@@ -96,9 +96,11 @@ def _budgets(text: str | None) -> tuple[int, ...]:
 
 def run(args: argparse.Namespace) -> int:
     from looming.eval.registry import evaluate
+    from looming.outputs import prepare_dir
 
     cfg, mode = config_from_args(args)
     name = args.evaluation
+    prepare_dir(args.out)  # before the work: a bad --out would lose it
     if name == "speed":
         cfg.features.quality_level = args.quality
     try:

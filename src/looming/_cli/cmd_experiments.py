@@ -39,18 +39,24 @@ def run(args: argparse.Namespace) -> int:
 
     from looming.bounds import parse_number
     from looming.config import Mode
-    from looming.errors import Stopped
+    from looming.errors import ConfigError, Stopped
     from looming.sim.experiments import MODES, SUITES, markdown, run_experiments
 
     cfg, _ = config_from_args(args)
     default = (Mode.PROPOSED,) if args.suite == "faults" else MODES
     modes = default if not args.modes else tuple(Mode.parse(m.strip())
                                                   for m in args.modes.split(","))
+    if len(set(modes)) < len(modes):
+        raise ConfigError(f"--modes {args.modes}: a mode is named twice (each would be flown "
+                          "twice, as one cell)")
     seeds = None
     if args.seeds:
         seeds = tuple(None if s.strip() == "d" else
                       parse_number("--seeds", s, 0, 2**32 - 1, integer=True)
                       for s in args.seeds.split(","))
+        if len(set(seeds)) < len(seeds):
+            raise ConfigError(f"--seeds {args.seeds}: a seed is named twice (the same flights "
+                              "twice)")
     bar = tqdm(total=None, desc="experiments", unit="run", disable=args.no_progress)
 
     def progress(done: int, total: int) -> None:

@@ -50,6 +50,8 @@ def default_video() -> Path | None:
 def read_video(path: str | Path, max_frames: int) -> tuple[list[np.ndarray], float]:
     """Up to ``max_frames`` BGR frames of a video and its frame rate (30 when unknown)."""
     p = Path(path)
+    if p.is_dir():
+        raise DatasetError(f"--video {p} is a folder: give a video file")
     if not p.is_file():
         raise DatasetError(f"video file not found: {p}")
     cap = cv2.VideoCapture(str(p))

@@ -205,7 +205,12 @@ class CameraSource(Source):
         self._cap = cv2.VideoCapture(device)
         if not self._cap.isOpened():
             self._cap.release()
-            raise SourceError(f"cannot open camera {device}")
+            if isinstance(device, str) and "://" in device:
+                raise SourceError(f"cannot open the stream {device}: nothing answers there, or "
+                                  "not in a format FFmpeg reads")
+            raise SourceError(f"cannot open camera {device}"
+                              + (": give cam:N with N the camera's number (0 is the first)"
+                                 if not str(device).isdigit() else ""))
         fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = fps if fps > 0 else None
         self.latest = LatestFrame()
@@ -254,6 +259,9 @@ def open_source(spec: str, **kwargs: object) -> Source:
 
 
 def _open(spec: str, **kwargs: object) -> Source:
+    if not spec.strip():  # Path("") is the current folder
+        raise SourceError("the source is empty (''): give a video file, an image folder, cam:N "
+                          "or a bag")
     path = Path(spec)
     fps = kwargs.get("fps")
     if fps is not None and not (path.is_dir() and not _is_ros2_bag_dir(path)):
