@@ -29,6 +29,9 @@ def place(tmp_path: Path) -> Path:
     _write_sequence(tmp_path / "coll" / "s0", list(range(5)), [0, 0, 0, 1, 1])
     (tmp_path / "a-file").write_text("not a folder\n")
     (tmp_path / "frames").mkdir()
+    (tmp_path / "probe.toml").write_text("[probe]\ntasks = 1\n")
+    (tmp_path / "sim-out").mkdir()
+    (tmp_path / "sim-out" / "results.json").write_text('{"runs": "many"}')
     return tmp_path
 
 
@@ -55,6 +58,11 @@ CASES = [
      "must be an integer in [0, 65535], got nan"),
     (["sweep", "{p}/a-file", "--workers", "0"], "argument --workers: must be an integer in "
      "[1, 256], got 0"),
+    (["sweep", "{p}/probe.toml", "--out", "", "--no-progress"], "the output folder is empty"),
+    (["sweep", "{p}/probe.toml", "--out", "{p}/a-file", "--no-progress"], "the output folder "
+     "{p}/a-file is a file: give a folder"),
+    (["report", "{p}/sim-out"], "looming report: {p}/sim-out/results.json is damaged or not "
+     "looming's output (AttributeError"),
 ]
 
 

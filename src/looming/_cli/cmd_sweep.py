@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from looming._cli.common import number
 
@@ -36,6 +35,7 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from looming.outputs import prepare_dir
     from looming.sweep import load, make, plan, run_sweep
 
     spec = load(args.spec, args.overrides)
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         for s in spec.settings:
             print("  ", s.label)
         return 0
-    out = Path(args.out or f"out/sweep-{spec.name}")
+    out = prepare_dir(f"out/sweep-{spec.name}" if args.out is None else args.out)
     engine = make(args.workers or spec.workers, args.ray, args.ray_address)
     bar = tqdm(total=0, desc=spec.name, unit="task", disable=args.no_progress, smoothing=0.1)
     counts = {"done": 0, "failed": 0, "stored": 0}

@@ -338,11 +338,12 @@ def _kind_sections(page: Page, folder: Path,
     if (folder / "summary.json").exists() and (folder / "frames.jsonl").exists():
         if progress:
             progress("run")
-        sections.append(run_section(page, folder))
+        sections.append(_read(lambda: run_section(page, folder), folder / "summary.json",
+                              folder / "frames.jsonl"))
     if (folder / "results.json").exists():
         if progress:
             progress("simulator")
-        sections.append(sim_section(page, folder))
+        sections.append(_read(lambda: sim_section(page, folder), folder / "results.json"))
     for path in sorted(folder.glob("*.json")):
         if path.name in ("summary.json", "results.json"):
             continue
@@ -353,8 +354,21 @@ def _kind_sections(page: Page, folder: Path,
         if isinstance(doc, dict) and "evaluation" in doc and isinstance(doc.get("overall"), dict):
             if progress:
                 progress(f"evaluation {doc['evaluation']}")
-            sections.append(eval_section(page, path))
+            sections.append(_read(lambda: eval_section(page, path), path))  # noqa: B023
     return sections
+
+
+def _read(make: Callable[[], Section], *files: Path) -> Section:
+    """``make()``, or one sentence naming ``files`` when one of them is not what looming
+    writes (damaged, cut short, edited, or another program's file of that name)."""
+    try:
+        return make()
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError) as exc:
+        # ValueError: JSON that does not parse, text that is not UTF-8; the others: JSON of
+        # another shape than looming's
+        names = " or ".join(str(f) for f in files)
+        raise LoomingError(f"looming report: {names} is damaged or not looming's output "
+                           f"({type(exc).__name__}: {exc})") from None
 
 
 def build(folder: str | Path, out: str | Path | None = None,

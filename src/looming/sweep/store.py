@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from looming.errors import LoomingError
+from looming.outputs import prepare_dir
 
 log = logging.getLogger(__name__)
 
@@ -25,11 +26,7 @@ class ResultStore:
     """Append-only records of one output folder; one writer at a time (a lock file)."""
 
     def __init__(self, out: str | Path) -> None:
-        self.out = Path(out)
-        try:
-            self.out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise LoomingError(f"cannot create the output folder {self.out}: {exc.strerror}") from None
+        self.out = prepare_dir(out)  # created and writable, or one sentence why not
         self.path = self.out / RESULTS
         self._fd: int | None = None
         self._lock: int | None = None

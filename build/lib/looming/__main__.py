@@ -1,0 +1,5 @@
+import sys
+
+from looming._cli import main
+
+sys.exit(main())

@@ -1,0 +1,315 @@
+"""The ``gaps`` strategy: the thesis's controller with a notion of free space, of being stuck and
+of the course.
+
+The thesis's controller (:class:`~looming.perception.decision.Controller`, strategy ``sectors``)
+knows three sectors and moves sideways until the centre clears; it has no notion of how wide an
+obstacle is or of the course it left. This one keeps its hysteresis and its sideways commands,
+works from the same inputs (the obstacle list and the sector threat), and adds:
+
+* **free space per column**: each obstacle's threat is spread over the image columns its box
+  covers (a column is blocked at ``off_threshold``). The vehicle needs ``footprint_m`` to either
+  side at the obstacle's distance (its time to contact times the cruise speed): an angle. A gap
+  is a run of unblocked columns at least that wide, or one at the edge of the view (the way past
+  the obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
+  and the distance from the course it leaves the vehicle at), and sets a **target offset**: the
+  move that puts the footprint inside the gap at the obstacle's distance. The avoidance ends at
+  the target once the centre has stayed clear ``settle_s``, and not before the target even when
+  the thesis's rule (clear for ``hold_s``) would end it: the move is bounded by the obstacle's
+  measured extent (and ``max_detour_m``), not by how long the threat lingers;
+* **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
+  ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
+  the other way) until what blocked the view has left it, and flies on along the new heading;
+* **the course**: dead reckoning of the commands sent gives the offset from the course line
+  (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
+  beyond where the avoided obstacle stood, it slides back toward the course at
+  ``return_lateral_mps`` while that side looks free, and turns back to the course heading.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from looming.config import DecisionConfig
+from looming.perception.decision import Controller, sector_threat
+from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
+
+COLUMNS = 64  # columns of the free-space profile
+MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
+
+
+def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
+                  ttc_threat_s: float | None = None) -> np.ndarray:
+    """``(columns,)`` the largest threat of the obstacles whose box covers each column.
+
+    With ``ttc_threat_s``, a strip of the space stage (``kind = "column"``) off the course counts
+    with the threat of its own expansion (``ttc_threat_s / ttc``): the decision gives it none,
+    since the vehicle passes it flying straight, but it is what a sideways move would meet."""
+    out = np.zeros(columns)
+    scale = columns / max(1, width_px)
+    for ob in obstacles:
+        threat = ob.threat
+        if (threat <= 0 and ttc_threat_s is not None and ob.kind == "column" and ob.approaching
+                and math.isfinite(ob.ttc_s) and ob.ttc_s > 0):
+            threat = min(1.0, ttc_threat_s / ob.ttc_s)
+        if threat <= 0:
+            continue
+        x, _, w, _ = ob.bbox_px
+        a = max(0, int(math.floor(x * scale)))
+        b = min(columns, int(math.ceil((x + w) * scale)))
+        if b > a:
+            out[a:b] = np.maximum(out[a:b], threat)
+    return out
+
+
+def unknown_columns(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS
+                    ) -> np.ndarray:
+    """``(columns,)`` the columns the space stage did not see: with its cells in the frame,
+    those whose lowest cell (the band about the horizon, where what the vehicle would hit at
+    its altitude is seen) was not measured. A plain hedge beyond the view's edge is not a way
+    past the end of the hedge in view. All ``False`` without cells (the stage off, or not
+    measuring while the vehicle moves sideways)."""
+    cells = [ob for ob in obstacles if ob.kind == "column"]
+    out = np.zeros(columns, bool)
+    if not cells:
+        return out
+    low = max(ob.bbox_px[1] + ob.bbox_px[3] for ob in cells)
+    seen = np.zeros(columns, bool)
+    scale = columns / max(1, width_px)
+    for ob in cells:
+        x, y, w, h = ob.bbox_px
+        if y + h >= low - 1:
+            a = max(0, int(math.floor(x * scale + 0.5)))
+            b = min(columns, int(math.floor((x + w) * scale + 0.5)))
+            seen[a:b] = True
+    return ~seen
+
+
+def free_runs(blocked: np.ndarray) -> list[tuple[int, int]]:
+    """``[(first, last + 1), ...]`` the runs of columns that are not blocked."""
+    runs, start = [], None
+    for i, b in enumerate(blocked):
+        if not b and start is None:
+            start = i
+        elif b and start is not None:
+            runs.append((start, i))
+            start = None
+    if start is not None:
+        runs.append((start, len(blocked)))
+    return runs
+
+
+class GapController(Controller):
+    """The thesis's hysteresis with gaps, hover-and-turn and the course (see the module)."""
+
+    def __init__(self, cfg: DecisionConfig) -> None:
+        super().__init__(cfg)
+
+    def reset(self) -> None:
+        super().reset()
+        self.x_m = self.y_m = self.yaw_rad = 0.0  # dead reckoning; the course is y = 0, yaw 0
+        self._t: float | None = None
+        self._v = Velocity()
+        self._target_y: float | None = None  # the avoidance's target offset, m
+        self._return_after_x = math.inf  # course return allowed once x passes this, m
+        self._stop_since: float | None = None
+        self._scan_dir = 0.0
+        self._scanned = 0
+        self._yaw_at_stop = 0.0
+        self._stop_distance_m = self.cfg.ttc_threat_s * max(self.cfg.cruise_mps, 0.2)
+        self._no_gap = False
+        self._settled_since: float | None = None
+
+    # -- geometry ------------------------------------------------------------------------------
+    def _focal_px(self, width_px: int) -> float:
+        return (width_px / 2.0) / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
+
+    def _distance_m(self, obstacles: Sequence[Obstacle]) -> float:
+        """How far the threatening obstacles are: the shortest time to contact times the cruise
+        speed (``ttc_threat_s`` of it when none is measured), 0.5 m at least."""
+        c = self.cfg
+        ttcs = [o.ttc_s for o in obstacles if o.threat >= c.off_threshold
+                and math.isfinite(o.ttc_s) and o.ttc_s > 0]
+        ttc = min(ttcs) if ttcs else c.ttc_threat_s
+        return max(0.5, min(ttc, 2.0 * c.ttc_threat_s) * max(c.cruise_mps, 0.2))
+
+    def gap_shift(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
+                  ) -> float | None:
+        """The sideways move (m, left positive) that puts the footprint in the cheapest gap at
+        the obstacles' distance; 0 when the way ahead is free, ``None`` when no gap is seen."""
+        c = self.cfg
+        col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
+        # a sector whose threat is more than its obstacles' (the lost-track cue) counts whole
+        own = sector_threat(obstacles, width_px, c)
+        extra = [t if t > o + 1e-6 else 0.0 for t, o in zip(
+            (threat.left, threat.centre, threat.right), (own.left, own.centre, own.right),
+            strict=True)]
+        edges = np.linspace(0, width_px, COLUMNS + 1)
+        mid = (edges[:-1] + edges[1:]) / 2.0
+        c0 = width_px * (1.0 - c.centre_width) / 2.0
+        floor = np.asarray(extra)[np.digitize(mid, [c0, width_px - c0])]
+        blocked = np.maximum(col, floor) >= c.off_threshold
+        blocked |= unknown_columns(obstacles, width_px)
+        if not blocked.any():
+            return 0.0
+        ang = np.arctan((width_px / 2.0 - edges) / self._focal_px(width_px))  # left positive
+        d = self._distance_m(obstacles)
+        half = math.atan(c.footprint_m / d)
+        best: tuple[float, float] | None = None
+        for a, b in free_runs(blocked):
+            left, right = float(ang[a]), float(ang[b])
+            open_l, open_r = a == 0, b == COLUMNS
+            hi = left + half if open_l else left - half  # beyond the view's edge: it goes on
+            lo = right - half if open_r else right + half
+            if hi < lo:
+                continue  # narrower than the footprint
+            bearing = min(max(0.0, lo), hi)
+            shift = d * math.tan(bearing)
+            cost = abs(self.y_m + shift) + 0.5 * abs(shift)
+            if best is None or cost < best[0]:
+                best = (cost, shift)
+        return None if best is None else best[1]
+
+    def _direction(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
+                   ) -> Command:
+        """Toward the cheapest gap (and set the target offset); the thesis's rule without one."""
+        shift = self.gap_shift(threat, obstacles, width_px)
+        d = self._distance_m(obstacles)
+        self._return_after_x = self.x_m + d + self.cfg.pass_depth_m
+        self._no_gap = shift is None
+        if shift is None or abs(shift) < 0.05:
+            side = super()._direction(threat, obstacles, width_px)
+            self._target_y = self.y_m + (1.0 if side is Command.LEFT else -1.0) * \
+                self.cfg.footprint_m
+            return side
+        self._target_y = self.y_m + shift
+        return Command.LEFT if shift > 0 else Command.RIGHT
+
+    # -- dead reckoning -------------------------------------------------------------------------
+    def _integrate(self, t_s: float) -> None:
+        if self._t is not None:
+            dt = min(MAX_DT_S, max(0.0, t_s - self._t))
+            v = self._v
+            cy, sy = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+            self.x_m += (cy * v.vx_mps - sy * v.vy_mps) * dt
+            self.y_m += (sy * v.vx_mps + cy * v.vy_mps) * dt
+            self.yaw_rad += v.yaw_rate_radps * dt
+        self._t = t_s
+
+    def _out(self, command: Command, v: Velocity) -> ControlOutput:
+        c = self.cfg
+        v = v.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
+        self.state, self._v = command, v
+        return ControlOutput(command, v)
+
+    # -- the decision ---------------------------------------------------------------------------
+    def decide(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int,
+               t_s: float) -> ControlOutput:
+        c = self.cfg
+        self._integrate(t_s)
+        before = self.state
+        if before is Command.STOP and self._stop_since is not None:
+            return self._scan(threat, obstacles, width_px, t_s)
+        self._no_gap = False
+        out = super().decide(threat, obstacles, width_px, t_s)
+        cmd = out.command
+        if (before in (Command.LEFT, Command.RIGHT) and cmd in (Command.LEFT, Command.RIGHT)
+                and cmd is not before and self._target_y is not None):
+            # the thesis's rule turns back when the side it moves to looks worse; with a gap
+            # chosen, what it sees there is the gap's edge: keep on toward the target
+            cmd = before
+            self.state = before
+            out = ControlOutput(before, self._velocity(before))
+        if cmd is Command.STOP or (before is Command.FORWARD and self._no_gap
+                                   and cmd in (Command.LEFT, Command.RIGHT)):
+            return self._stop(t_s, obstacles)
+        if cmd in (Command.LEFT, Command.RIGHT):
+            side = 1.0 if cmd is Command.LEFT else -1.0
+            if before is cmd and threat.centre >= c.on_threshold:
+                # still blocked: re-aim at the gap this way if it is still seen ahead
+                shift = self.gap_shift(threat, obstacles, width_px)
+                if shift is not None and shift * side > 0.05:
+                    self._target_y = self.y_m + shift
+            if abs(self.y_m) > c.max_detour_m and threat.centre >= c.off_threshold:
+                return self._stop(t_s, obstacles)  # larger than it looked: look around
+            reached = self._target_y is not None and (self._target_y - self.y_m) * side <= 0.05
+            if reached and threat.centre < c.off_threshold:
+                if self._settled_since is None:
+                    self._settled_since = t_s
+                if t_s - self._settled_since >= c.settle_s:  # at the gap, the way clear: go
+                    self._side, self._side_until = cmd, t_s + c.side_memory_s
+                    self._settled_since, self._target_y = None, None
+                    self._clear_since = None
+                    return self._forward(threat)
+            else:
+                self._settled_since = None
+            return self._out(cmd, out.velocity)
+        # forward: the thesis's rule ended the avoidance; not before the target offset
+        if before in (Command.LEFT, Command.RIGHT) and self._target_y is not None:
+            side = 1.0 if before is Command.LEFT else -1.0
+            if (self._target_y - self.y_m) * side > 0.05:
+                self.state = before  # and forward as soon as the target is reached
+                self._side, self._side_until = None, -math.inf
+                self._clear_since = t_s - c.hold_s
+                return self._out(before, self._velocity(before))
+        self._target_y = None
+        return self._forward(threat)
+
+    def _forward(self, threat: Threat) -> ControlOutput:
+        """Cruise; once the obstacle is passed, slide back toward the course while that side
+        looks free, and turn back to the course heading."""
+        c = self.cfg
+        vy = yaw_rate = 0.0
+        passed = self.x_m >= self._return_after_x
+        pass_ok = math.isinf(self._return_after_x) or passed
+        if pass_ok and abs(self.yaw_rad) > math.radians(2.0) and threat.centre < c.off_threshold:
+            yaw_rate = -math.copysign(min(c.scan_yaw_rate_radps, 2.0 * abs(self.yaw_rad)),
+                                      self.yaw_rad)
+        if passed and abs(self.y_m) > 0.1:
+            side = threat.left if self.y_m < 0 else threat.right
+            if side < c.off_threshold and threat.centre < c.off_threshold:
+                vy = -math.copysign(min(c.return_lateral_mps, abs(self.y_m)), self.y_m)
+                vy *= math.cos(self.yaw_rad)
+        return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
+
+    def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = ()) -> ControlOutput:
+        self.state = Command.STOP
+        self._stop_since, self._yaw_at_stop = t_s, self.yaw_rad
+        self._stop_distance_m = self._distance_m(obstacles)
+        self._scan_dir, self._scanned = 0.0, 0
+        return self._out(Command.STOP, Velocity())
+
+    def _scan(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int,
+              t_s: float) -> ControlOutput:
+        """Hover, then turn to look for a way; move on toward it when the centre clears."""
+        c = self.cfg
+        assert self._stop_since is not None
+        if t_s - self._stop_since < c.stop_hover_s:
+            return self._out(Command.STOP, Velocity())
+        turned = abs(self.yaw_rad - self._yaw_at_stop)
+        # what blocked the whole view must leave it, with the footprint beside it
+        need = min(math.radians(c.scan_max_deg), math.radians(c.hfov_deg) / 2.0
+                   + math.atan(c.footprint_m / self._stop_distance_m))
+        if self._scan_dir != 0.0 and turned >= need and threat.centre < c.off_threshold:
+            # what blocked the way is at the view's edge now, and the centre is clear: fly on
+            # along the new heading (the camera looks where it goes)
+            self._stop_since = None
+            self._clear_since = None
+            self._target_y = None
+            self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
+            return self._out(Command.FORWARD, Velocity(c.cruise_mps))
+        limit = math.radians(c.scan_max_deg)
+        if self._scan_dir == 0.0:
+            self._scan_dir = 1.0 if self.y_m <= 0 else -1.0  # toward the course first
+            if abs(threat.left - threat.right) > 0.15:
+                self._scan_dir = 1.0 if threat.left < threat.right else -1.0
+            self._scanned = 1
+        if (self.yaw_rad - self._yaw_at_stop) * self._scan_dir >= limit:
+            if self._scanned >= 2:  # looked both ways: back off a little and start over
+                self._scanned, self._scan_dir, self._stop_since = 0, 0.0, t_s
+                return self._out(Command.STOP, Velocity(-0.3, 0.0))
+            self._scan_dir, self._scanned = -self._scan_dir, self._scanned + 1
+        return self._out(Command.STOP, Velocity(0.0, 0.0, 0.0,
+                                                self._scan_dir * c.scan_yaw_rate_radps))

@@ -1,0 +1,172 @@
+"""The pipeline: one frame in, one :class:`~looming.types.FrameResult` out.
+
+The stages are data: :data:`STAGE_TYPES` lists them in order, each a
+:class:`~looming.perception.base.Stage` with its name, its config table and its switch (the
+table's ``enabled``):
+
+    foreground (4.1) -> tracking of the previous frame's points (4.2) -> depth (4.4)
+    -> features (4.2) inside the mask -> clustering (4.3), handed on to the next frame
+    -> proximity: tracked points grouped as in Fig. 4.9, their expansion (4.5)
+    -> course: which obstacles lie on the collision course, and the window ahead
+    -> space (off by default): the expansion of image strips, added to the obstacles -> decision
+
+Timing, ``reset`` and the list of stages come from that list. The thesis's ablations are
+:class:`~looming.config.Mode` values that set the switches (``foreground.enabled``,
+``clustering.enabled``, ``depth.enabled``, ``proximity.enabled``); a switched-off stage passes on
+its ``off`` result.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from looming.config import Config, Mode
+from looming.perception.base import FrameState, Stage
+from looming.perception.clustering import Clustering, ClusteringResult
+from looming.perception.course import Course
+from looming.perception.decision import Decision, DecisionResult
+from looming.perception.depth import Depth, DepthResult
+from looming.perception.features import Features, FeaturesResult
+from looming.perception.foreground import Foreground, ForegroundResult
+from looming.perception.proximity import Proximity
+from looming.perception.space import Space
+from looming.perception.tracking import Tracking, TrackingResult
+from looming.types import FrameResult
+
+log = logging.getLogger(__name__)
+
+#: the stages, in the order they run on each frame.
+STAGE_TYPES: tuple[type[Stage], ...] = (
+    Foreground, Tracking, Depth, Features, Clustering, Proximity, Course, Space, Decision,
+)
+#: their names: the keys of ``FrameResult.timings_ms`` (with ``total``).
+STAGES = tuple(t.name for t in STAGE_TYPES)
+
+
+def to_grey(image: np.ndarray) -> np.ndarray:
+    """``(H, W) uint8`` from BGR, BGRA or grey."""
+    if image.ndim == 2:
+        return image if image.dtype == np.uint8 else cv2.convertScaleAbs(image)
+    if image.ndim == 3 and image.shape[2] == 1:
+        return image[:, :, 0]
+    if image.ndim == 3 and image.shape[2] == 4:
+        return cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
+    if image.ndim == 3 and image.shape[2] == 3:
+        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    raise ValueError(f"unsupported image shape {image.shape}")
+
+
+@dataclass(frozen=True)
+class StageSlot:
+    """One entry of a pipeline: the stage's name, the stage, and its switch."""
+
+    name: str
+    stage: Stage
+    enabled: bool
+
+
+def build_stages(config: Config) -> list[StageSlot]:
+    """The slots of :data:`STAGE_TYPES`, each stage built from ``config``."""
+    return [StageSlot(t.name, t.from_config(config), t.enabled(config)) for t in STAGE_TYPES]
+
+
+class Pipeline:
+    """The thesis's obstacle detection and decision, frame by frame.
+
+    Args:
+        config: parameters (defaults from :class:`~looming.config.Config`).
+        mode: ``proposed``, ``no-foreground``, ``flow-only`` or ``template-only``.
+
+    Call :meth:`process` once per frame in time order. A change of frame size, or time going
+    backwards, resets every stage (logged, and ``FrameResult.reset`` is set). A step forward in
+    time of more than :attr:`MAX_STEP_S` (frames dropped, or left out of a dataset) restarts
+    perception and keeps the decision: nothing tracks or matches across it, while the obstacle
+    the decision was avoiding is still there (``FrameResult.reset`` is not set).
+    """
+
+    #: a longer step between two frames restarts every stage but the decision, s: the tracks
+    #: and the expansion baselines (0.3-0.5 s) cannot span it.
+    MAX_STEP_S = 1.0
+
+    def __init__(self, config: Config | None = None, mode: Mode | str = Mode.PROPOSED) -> None:
+        self.mode = Mode.parse(mode)
+        self.config = self.mode.apply((config or Config()).validate())
+        self.stages = build_stages(self.config)
+        self._last: FrameState | None = None
+        self._shape: tuple[int, ...] | None = None
+        self._count = 0
+
+    def stage(self, name: str) -> Stage:
+        """The stage called ``name``."""
+        for slot in self.stages:
+            if slot.name == name:
+                return slot.stage
+        raise KeyError(f"no stage '{name}': the stages are {', '.join(s.name for s in self.stages)}")
+
+    def reset(self) -> None:
+        """Forget everything carried between frames: every stage's state (the controller's too)."""
+        for slot in self.stages:
+            slot.stage.reset()
+        self._last = None
+        self._shape = None
+
+    def _reset_for(self, grey: np.ndarray, t_s: float) -> bool:
+        shape = grey.shape[:2]
+        if self._shape is None:
+            self._shape = shape
+            return True
+        reason = None
+        if shape != self._shape:
+            reason = f"frame size changed from {self._shape[1]}x{self._shape[0]} to {shape[1]}x{shape[0]}"
+        elif self._last is not None and t_s <= self._last.t_s:
+            reason = f"time went from {self._last.t_s:.3f} s to {t_s:.3f} s"
+        if reason is None:
+            if self._last is not None and t_s - self._last.t_s > self.MAX_STEP_S:
+                log.info("restarting perception: %.3f s without frames", t_s - self._last.t_s)
+                for slot in self.stages:
+                    if slot.name != "decision":
+                        slot.stage.reset()
+                self._last = None
+            return False
+        log.info("resetting the pipeline: %s", reason)
+        self.reset()
+        self._shape = shape
+        return True
+
+    def process(self, image: np.ndarray, t_s: float, frame: int | None = None) -> FrameResult:
+        """Run every stage on one frame (BGR or grey, ``uint8``) taken at ``t_s`` seconds."""
+        timings: dict[str, float] = {}
+        t_start = time.perf_counter()
+        grey = to_grey(image)
+        index = self._count if frame is None else frame
+        self._count += 1
+        reset = self._reset_for(grey, t_s)
+        last = self._last
+        state = FrameState(grey, t_s, (t_s - last.t_s) if last is not None else 0.0, last)
+        t0 = time.perf_counter()
+        for slot in self.stages:
+            stage = slot.stage
+            state.results[slot.name] = stage.process(state) if slot.enabled else stage.off(state)
+            t1 = time.perf_counter()
+            timings[slot.name] = (t1 - t0) * 1e3
+            t0 = t1
+        timings["total"] = (t0 - t_start) * 1e3
+        state.previous = None  # keep one frame back, not the whole run
+        self._last = state
+
+        tracks = state.get("tracking", TrackingResult)
+        decision = state.get("decision", DecisionResult)
+        return FrameResult(
+            frame=index, t_s=t_s, mask=state.get("foreground", ForegroundResult).mask,
+            points=tracks.points, prev_points=tracks.prev_points,
+            near=state.get("depth", DepthResult).near,
+            features=state.get("features", FeaturesResult).points,
+            clusters=state.get("clustering", ClusteringResult).clusters,
+            obstacles=decision.obstacles, threat=decision.threat, control=decision.control,
+            timings_ms=timings, reset=reset,
+        )
