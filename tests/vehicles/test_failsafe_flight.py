@@ -193,7 +193,10 @@ def test_cli_dry_run_with_a_source_needs_no_drone(tmp_path):
                  "--source", str(folder), "--out", str(out), "--no-progress"]) == 0
     sent = read_jsonl(out / "sent.jsonl")
     frames = read_jsonl(out / "frames.jsonl")
-    assert len(frames) == 20 and all("sent" in r for r in frames)
-    assert all(r["dry_run"] for r in sent) and sent[-1]["command"] == "land"
     summary = json.loads((out / "summary.json").read_text())
+    # played at 30 fps as a camera would deliver them: on a busy machine the latest-frame
+    # mailbox drops some, by design, and counts them
+    assert len(frames) + summary["flight"]["dropped_frames"] == 20 and len(frames) >= 10
+    assert all("sent" in r for r in frames)
+    assert all(r["dry_run"] for r in sent) and sent[-1]["command"] == "land"
     assert summary["flight"]["vehicle"] is None and summary["flight"]["dry_run"]
