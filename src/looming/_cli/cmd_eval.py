@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from looming._cli.common import add_config_options, config_from_args, number
 
@@ -95,13 +96,28 @@ def _budgets(text: str | None) -> tuple[int, ...]:
 
 def run(args: argparse.Namespace) -> int:
     from looming.eval.registry import evaluate
+    from looming.outputs import prepare_dir
 
     cfg, mode = config_from_args(args)
     name = args.evaluation
+    prepare_dir(args.out)  # before the work: a bad --out would lose it
     if name == "speed":
         cfg.features.quality_level = args.quality
-    rep = evaluate(name, getattr(args, _PATH[name]), cfg, mode, **_OPTIONS[name](args),
-                   progress=not args.no_progress)
+    try:
+        rep = evaluate(name, getattr(args, _PATH[name]), cfg, mode, **_OPTIONS[name](args),
+                       progress=not args.no_progress)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: write what finished
+        part = getattr(exc, "report", None)
+        if part is None:
+            raise
+        part.write(args.out)
+        done = part.data["done"]
+        unit = next(k for k in done if k != "planned")
+        signame = getattr(exc, "signame", "SIGINT")
+        print(f"looming: stopped by {signame}; kept the {done[unit]} of {done['planned']} "
+              f"{unit} that finished in {Path(args.out) / (name + '.json')} (ended: {signame})"
+              f" and {name}.md", file=sys.stderr)
+        return int(getattr(exc, "exit_code", 130))
     print(rep.text())
     written = rep.write(args.out)
     print("\nwrote " + ", ".join(str(p) for p in written), file=sys.stderr)
