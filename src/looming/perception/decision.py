@@ -258,6 +258,9 @@ class Decision(Stage[DecisionResult]):
         course = frame.results.get("course")
         found = (course.obstacles if isinstance(course, CourseResult)
                  else frame.get("proximity", ProximityResult).obstacles)
+        # the space stage's cells (perception/space.py; its result type is not imported here:
+        # that module reads this one's result, the velocity sent)
+        found = found + tuple(getattr(frame.results.get("space"), "columns", ()))
         obstacles = tuple(dataclasses.replace(ob, threat=self._threat(ob, height)) for ob in found)
         tracks = frame.get("tracking", TrackingResult)
         lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg)

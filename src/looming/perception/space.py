@@ -24,7 +24,7 @@ beside the way, expanding as fast as anything at its depth, is passed and carrie
 while the columns still tell the ``gaps`` controller how far the free space reaches in every
 direction.
 
-The columns are added to the obstacles the decision reads (those of the course stage), so both
+The columns are obstacles the decision reads after those of the course stage, so both
 controllers see them; ``[space] enabled = false`` (the default) leaves the pipeline as it was.
 The FOE and the speed are those of the velocity the decision sent over the baseline (its mean):
 sliding sideways while cruising moves the FOE off the centre, to ``-f vy / vx``; moving sideways
@@ -34,7 +34,6 @@ something wrong.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -45,9 +44,8 @@ import numpy as np
 
 from looming.config import SpaceConfig
 from looming.perception.base import FrameState, Stage
-from looming.perception.course import CourseResult
 from looming.perception.decision import DecisionResult
-from looming.perception.proximity import ProximityResult, TrackHistory, refine
+from looming.perception.proximity import TrackHistory, refine
 from looming.perception.tracking import TrackingResult
 from looming.types import Obstacle
 
@@ -153,13 +151,6 @@ class Space(Stage[SpaceResult]):
                and self._sent[1][0] <= t - self.cfg.baseline_s - LAG_S - 1e-9):
             self._sent.popleft()
         columns = self._columns(grey.shape[:2], t, tracks) if self.expansion else ()
-        course = frame.results.get("course")
-        if isinstance(course, CourseResult):
-            frame.results["course"] = dataclasses.replace(
-                course, obstacles=course.obstacles + columns)
-        else:  # no course stage: add them to the proximity stage's obstacles
-            prox = frame.get("proximity", ProximityResult)
-            frame.results["proximity"] = ProximityResult(prox.obstacles + columns)
         return SpaceResult(columns)
 
     def _window(self, rows: int, cols: int) -> np.ndarray:
