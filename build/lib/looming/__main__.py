@@ -1,5 +1,0 @@
-import sys
-
-from looming._cli import main
-
-sys.exit(main())
