@@ -202,12 +202,10 @@ class Course(Stage[CourseResult]):
         :data:`FOE_BASELINE_S` back tracked into this one (pyramidal Lucas-Kanade; the
         pipeline's own tracks lie on the foreground only), the essential matrix of the two
         views, its translation."""
-        older = list(self._frames)[:-1]
-        if not older:
+        base = self._baseline(t, FOE_BASELINE_S)
+        if base is None:
             return None
-        tb, prev = min(older, key=lambda f: abs(f[0] - (t - FOE_BASELINE_S)))
-        if abs(tb - (t - FOE_BASELINE_S)) > BASELINE_TOLERANCE * FOE_BASELINE_S:
-            return None
+        prev = base[1]
         shrink = min(1.0, FOE_MAX_WIDTH_PX / grey.shape[1])
         if shrink < 1.0:  # the direction needs no more pixels than this (speed)
             size = (FOE_MAX_WIDTH_PX, max(8, int(round(grey.shape[0] * shrink))))
@@ -272,13 +270,16 @@ class Course(Stage[CourseResult]):
         c = np.linalg.solve(np.eye(2) - m[:, :2], m[:, 2])
         return float(c[0]), float(c[1])
 
-    def _baseline(self, t: float) -> tuple[float, np.ndarray] | None:
+    def _baseline(self, t: float, span_s: float | None = None) -> tuple[float, np.ndarray] | None:
+        """The stored frame closest to ``span_s`` (default ``baseline_s``) before ``t``, or
+        ``None`` when none lies within BASELINE_TOLERANCE of that span."""
+        span = self.cfg.baseline_s if span_s is None else span_s
         older = list(self._frames)[:-1]
         if not older:
             return None
-        target = t - self.cfg.baseline_s
+        target = t - span
         tb, grey = min(older, key=lambda f: abs(f[0] - target))
-        if abs(tb - target) > BASELINE_TOLERANCE * self.cfg.baseline_s:
+        if abs(tb - target) > BASELINE_TOLERANCE * span:
             return None
         return tb, grey
 
