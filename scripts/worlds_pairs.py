@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 from collections import defaultdict
 from pathlib import Path
@@ -26,7 +27,11 @@ HOLDOUT = [f"sweeps/holdout/{n}.toml" for n in ("staggered-cars", "fence-gap", "
 PARK = ["single-tree", "two-trees", "two-cars"]
 
 
-def fly(out: Path, overrides: list[str], config: str, runs: int) -> None:
+GROUPS = {"worlds": WORLDS, "hold-outs": HOLDOUT, "park": PARK}
+
+
+def fly(out: Path, overrides: list[str], config: str, runs: int,
+        groups: tuple[str, ...] = tuple(GROUPS)) -> None:
     import cv2
 
     from looming.config import build
@@ -40,7 +45,7 @@ def fly(out: Path, overrides: list[str], config: str, runs: int) -> None:
     if out.exists():
         done = {(r["scenario"], r["run"]) for r in map(json.loads, out.read_text().splitlines())}
     for k in range(runs):
-        for name in WORLDS + HOLDOUT + PARK:
+        for name in [n for g in groups for n in GROUPS[g]]:
             if (name, k) in done:
                 continue
             sc = load(name)
@@ -49,10 +54,21 @@ def fly(out: Path, overrides: list[str], config: str, runs: int) -> None:
             keep = ("success", "end", "collided_with", "detour_m", "avoidances",
                     "false_avoidances", "distance_m", "obstacles_avoided", "obstacles_in_reach",
                     "time_s")
-            rec = {"scenario": name, "run": k, **{key: r[key] for key in keep}}
+            rec = {"scenario": name, "run": k, **{key: r[key] for key in keep}, **_how(r)}
             with out.open("a") as f:
                 f.write(json.dumps(rec) + "\n")
             print(name, k, r["end"], r["collided_with"] or "", flush=True)
+
+
+def _how(r: dict) -> dict:
+    """What the flight did, to sort the failures: its largest turn from the start's heading,
+    how many times it stopped and began a sideways move, and its last command."""
+    cmds = [c for _, c in r["commands"]]
+    starts = {c: sum(1 for a, b in zip(cmds, cmds[1:], strict=False) if b == c and a != c)
+              for c in ("stop", "left", "right")}
+    return {"max_yaw_deg": round(max((abs(math.degrees(p[3])) for p in r["path"]), default=0.0), 1),
+            "stops": starts["stop"], "sidesteps": starts["left"] + starts["right"],
+            "last_command": cmds[-1] if cmds else None}
 
 
 def _cell(rs: list[dict]) -> tuple[int, int, int, int, float, float]:
@@ -75,8 +91,7 @@ def compare(a_path: Path, b_path: Path) -> None:
     print("| scenario | flights | before: goal | collisions | timeouts | false / 100 m | detour m "
           "| after: goal | collisions | timeouts | false / 100 m | detour m |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    groups = {"worlds": WORLDS, "hold-outs": HOLDOUT, "park": PARK}
-    for group, names in groups.items():
+    for group, names in GROUPS.items():
         keys = []
         for s in names:
             if not by[s]:
@@ -98,6 +113,9 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--config", default="course", help="base configuration (default course)")
     p.add_argument("--runs", type=int, default=12, help="rounds: runs 0..N-1 of each scenario")
+    p.add_argument("--groups", default=",".join(GROUPS),
+                   help="the scenario groups to fly, comma-separated (default all: "
+                   + ", ".join(GROUPS) + ")")
     p.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"))
     args = p.parse_args()
     if args.compare:
@@ -105,7 +123,11 @@ def main() -> None:
     elif args.out is None:
         p.error("give an output file or --compare BEFORE AFTER")
     else:
-        fly(args.out, args.set, args.config, args.runs)
+        groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
+        unknown = [g for g in groups if g not in GROUPS]
+        if unknown:
+            p.error(f"unknown group {unknown[0]!r}: choose from {', '.join(GROUPS)}")
+        fly(args.out, args.set, args.config, args.runs, groups)
 
 
 if __name__ == "__main__":

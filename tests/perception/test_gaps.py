@@ -150,3 +150,22 @@ def test_a_chosen_gap_is_kept_when_its_side_looks_worse_on_the_way() -> None:
     thesis = Controller(cfg)
     thesis.decide(sector_threat(wall, W, cfg), wall, W, 0.0)
     assert thesis.decide(Threat(0.9, 0.9, 0.1), [], W, 1 / 15).command is Command.RIGHT
+
+
+def test_a_return_begun_goes_on_at_a_steady_speed_while_the_side_stays_under_on() -> None:
+    # the stages that measure expansion need a steady motion: a return that stopped and went
+    # on with each flicker of a side's threat between off_ and on_threshold left them blind
+    cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4)
+    c = GapController(cfg)
+    _fly(c, [_ob(300, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)
+    _fly(c, [], 0.3, 5.0)
+    assert c.y_m > 0.5 and c.decide(Threat(), [], W, 5.0).velocity.vy_mps < 0  # returning
+    flicker = [Threat(0.0, 0.0, 0.35 if i % 2 else 0.0) for i in range(12)]
+    vys = [c.decide(th, [], W, 5.0 + (i + 1) / 15).velocity.vy_mps
+           for i, th in enumerate(flicker)]
+    assert all(v == pytest.approx(vys[0]) and v < 0 for v in vys)
+    # over on_threshold it stops; it begins again only under off_threshold
+    assert c.decide(Threat(0.0, 0.0, 0.6), [], W, 6.0).velocity.vy_mps == 0.0
+    assert c.decide(Threat(0.0, 0.0, 0.35), [], W, 6.1).velocity.vy_mps == 0.0
+    assert c.decide(Threat(0.0, 0.0, 0.1), [], W, 6.2).velocity.vy_mps < 0
+

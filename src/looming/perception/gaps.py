@@ -121,6 +121,7 @@ class GapController(Controller):
         self._stop_distance_m = self.cfg.ttc_threat_s * max(self.cfg.cruise_mps, 0.2)
         self._no_gap = False
         self._settled_since: float | None = None
+        self._returning = False  # sliding back to the course
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -200,6 +201,8 @@ class GapController(Controller):
 
     def _out(self, command: Command, v: Velocity) -> ControlOutput:
         c = self.cfg
+        if command is not Command.FORWARD:
+            self._returning = False
         v = v.clamped(c.max_speed_mps, c.max_vz_mps, c.max_yaw_rate_radps)
         self.state, self._v = command, v
         return ControlOutput(command, v)
@@ -268,10 +271,17 @@ class GapController(Controller):
             yaw_rate = -math.copysign(min(c.scan_yaw_rate_radps, 2.0 * abs(self.yaw_rad)),
                                       self.yaw_rad)
         if passed and abs(self.y_m) > 0.1:
+            # hysteresis: a return begun goes on while that side and the centre stay under
+            # on_threshold, so the velocity sent is steady and the stages that need a steady
+            # motion (the space stage, the course stage's expansion) keep measuring on the way
             side = threat.left if self.y_m < 0 else threat.right
-            if side < c.off_threshold and threat.centre < c.off_threshold:
+            limit = c.on_threshold if self._returning else c.off_threshold
+            self._returning = side < limit and threat.centre < limit
+            if self._returning:
                 vy = -math.copysign(min(c.return_lateral_mps, abs(self.y_m)), self.y_m)
                 vy *= math.cos(self.yaw_rad)
+        else:
+            self._returning = False
         return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
 
     def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = ()) -> ControlOutput:
