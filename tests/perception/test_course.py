@@ -187,3 +187,48 @@ def test_the_online_foe_finds_a_camera_pitched_down():
     x, y = foes[-1]
     assert abs(x - W / 2) < 25 and abs(y - (H / 2 - 40)) < 15, foes[-1]
     assert foes[0] == (W / 2, H / 2)  # before enough measurements: the image centre
+
+
+def test_above_20_fps_an_foe_measurement_is_split_over_two_frames_and_gives_the_same_foe():
+    """The pitched-down camera at 30 fps: each measurement begun on one frame is finished on
+    the next (its cost never falls on one frame whole) and keeps its own time; the FOE found
+    is the one the unsplit measurement finds."""
+    d = np.array([0.0, -0.25, 1.0]) / np.linalg.norm([0.0, -0.25, 1.0])
+    found = {}
+    for split in (True, False):
+        cfg = load_toml("course")
+        pipe = Pipeline(cfg)
+        course = pipe.stage("course")
+        pending = []
+        for i in range(90):
+            t = i / 30.0
+            pipe.process(_pitched_scene(d * 1.5 * t), t)
+            pending.append(course._pending is not None)
+            if not split:
+                course._pending and course._add_foe(course._pending[0],
+                                                    course._foe_finish(course._pending))
+                course._pending = None
+        found[split] = (course.foe_px, [f[0] for f in course._foes], sum(pending))
+    (foe_s, times_s, n_split), (foe_u, times_u, _) = found[True], found[False]
+    assert n_split >= 15  # about one frame in three begins one
+    assert times_s == times_u and len(times_s) >= 10
+    assert np.allclose(foe_s, foe_u, atol=1e-6)
+    assert abs(foe_s[1] - (H / 2 - 40)) < 15
+
+
+def test_a_still_camera_is_measured_at_the_slower_rate():
+    """A camera that does not move gives no direction to measure: after the first try, the
+    next comes FOE_SETTLED_EVERY_S later, not every FOE_EVERY_S (each try costs milliseconds)."""
+    from looming.perception import course as course_mod
+
+    pipe = _course()
+    course = pipe.stage("course")
+    tries = []
+    begin = course._foe_begin
+    course._foe_begin = lambda grey, t: (tries.append(t), begin(grey, t))[1]
+    scene = _pitched_scene(np.zeros(3))
+    for i in range(60):
+        pipe.process(scene, i / 30.0)
+    gaps = np.diff([t for t in tries if t >= course_mod.FOE_BASELINE_S])
+    assert len(gaps) >= 3 and gaps.min() >= course_mod.FOE_SETTLED_EVERY_S - 1e-6
+    assert course.foe_px == (W / 2, H / 2)

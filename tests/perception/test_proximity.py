@@ -8,6 +8,7 @@ from looming.config import ProximityConfig
 from looming.perception.proximity import (
     TemplateMatcher,
     constellation_scale,
+    match_scales,
     refine,
     scales_of,
     similarity_fit,
@@ -190,3 +191,19 @@ def test_cropping_at_the_edges_keeps_the_growth_of_an_obstacle_at_the_edge(true_
     prox.push(grown, 0.3)
     m = prox.match((0, 60, 110, 120))  # its window touches the left edge
     assert m.scale == pytest.approx(true_scale, abs=0.05) and m.score > 0.9
+
+
+@pytest.mark.parametrize("start", [0, 3, 8, 15])
+def test_a_search_started_anywhere_climbs_to_the_peak_of_one_growth(start):
+    """``match_scales(start=...)`` scores a few scales about ``start`` and climbs: for a
+    window that grew by one scale, the same best scale as the search over every other one."""
+    base = cv2.resize(texture((60, 80), seed=7, blob_px=3), (320, 240))
+    grown = _zoom(base, 1.3, (160, 120))
+    scales = np.round(np.arange(1.0, 1.6 + 1e-9, 0.04), 4)
+    box = (100, 60, 120, 120)
+    full = match_scales(base, grown, box, (160, 120), scales, 8, 96, coarse=True)
+    climbed = match_scales(base, grown, box, (160, 120), scales, 8, 96, coarse=True, start=start)
+    assert full is not None and climbed is not None
+    assert climbed[0] == full[0] and scales[full[0]] == pytest.approx(1.3, abs=0.04)
+    if abs(start - full[0]) <= 2:  # started near the peak: fewer matches
+        assert (climbed[1] > -1).sum() < (full[1] > -1).sum()

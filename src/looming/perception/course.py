@@ -52,6 +52,10 @@ from looming.types import Obstacle
 if TYPE_CHECKING:
     from looming.config import Config
 
+#: the first half of an FOE measurement: (t, then frame, now frame, shrink, corners then,
+#: corners now, tracked forward).
+_FoePending = tuple[float, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]
+
 
 #: scales tried for the window ahead: 1.0 to SCALE_MAX in steps of SCALE_STEP. At a baseline of
 #: 0.5 s, 1.04 is a time to contact of 12.5 s (riding with the road ahead clear), 1.6 of 0.8 s.
@@ -80,19 +84,29 @@ FOE_MAX_TRACKS = 120
 FOE_BASELINE_S = 0.3
 #: ... a corner counts when tracked back it lands this close to where it started, px.
 FOE_FB_PX = 1.0
+#: the window ahead and its halves are searched from the last frame's best scale, climbing to
+#: the nearest peak, and over the whole range of scales at least this often, s.
+FULL_SEARCH_S = 0.5
 #: the ground test of the window ahead runs when it reads a time to contact under this, s
 #: (beyond, it predicts no contact the decision acts on; the test costs two more matches).
 GROUND_CHECK_S = 10.0
-#: online FOE measured on the frames shrunk to at most this width, px.
-FOE_MAX_WIDTH_PX = 324
-#: ... one measurement at most this often, s (each costs 2-10 ms; the median over
-#: ``foe_window_s`` needs no more).
+#: online FOE measured on the frames halved (Gaussian pyramid) while wider than this, px.
+FOE_MAX_WIDTH_PX = 486
+#: ... one measurement at most this often, s, until the median stands (FOE_MIN_MEASURES) ...
 FOE_EVERY_S = 0.1
+#: ... and then at most this often, s (each costs 2-5 ms; a median over ``foe_window_s`` of a
+#: fixed camera's direction of travel needs no more).
+FOE_SETTLED_EVERY_S = 0.3
 #: ... a direction counts only when its forward component is at least this fraction of it
 #: (a sidestep or a turn on the spot puts the FOE outside the view).
 FOE_MIN_FORWARD = 0.3
 #: ... and the median needs this many of them (else the image centre).
 FOE_MIN_MEASURES = 10
+#: ... with frames closer than this, s, a measurement is split over two frames (its cost,
+#: 2-5 ms, then never falls on one frame whole).
+FOE_SPLIT_BELOW_S = 0.05
+#: ... and its essential matrix is found by this robust estimator.
+FOE_METHOD = cv2.RANSAC
 
 
 @dataclass(frozen=True)
@@ -132,6 +146,12 @@ class Course(Stage[CourseResult]):
         self.tracks = TrackHistory(cfg.baseline_s)
         self._foes: deque[tuple[float, float, float]] = deque()  # (t, x, y) measured FOEs
         self._foe_at = -math.inf
+        self._pending: _FoePending | None = None
+        self._last_t = -math.inf
+        self._best: dict[str, tuple[float, int]] = {}  # window -> (t, best scale index)
+        self._full_at = -math.inf
+        self._full, self._t, self._box_y = True, 0.0, 0
+        self._started_at: float | None = None
         #: the FOE of the last frame, px (``None`` before the first).
         self.foe_px: tuple[float, float] | None = None
 
@@ -145,6 +165,11 @@ class Course(Stage[CourseResult]):
         self.tracks.reset()
         self._foes.clear()
         self._foe_at = -math.inf
+        self._pending = None
+        self._last_t = -math.inf
+        self._best.clear()
+        self._full_at = -math.inf
+        self._started_at = None
 
     def margin_px(self, width_px: int) -> float:
         """``margin_deg`` in px at the image centre of a frame ``width_px`` wide."""
@@ -184,11 +209,21 @@ class Course(Stage[CourseResult]):
         centre = (w / 2.0, h / 2.0)
         if self.cfg.foe != "online":
             return centre
-        if t - self._foe_at >= FOE_EVERY_S - 1e-9:
-            found = self._measure_foe(grey, t)
+        if self._pending is not None:  # the second half of a measurement begun last frame
+            self._add_foe(self._pending[0], self._foe_finish(self._pending))
+            self._pending = None
+        every = FOE_EVERY_S if len(self._foes) < FOE_MIN_MEASURES else FOE_SETTLED_EVERY_S
+        if t - self._foe_at >= every - 1e-9:
+            begun = self._foe_begin(grey, t)
             self._foe_at = t
-            if found is not None:
-                self._foes.append((t, found[0], found[1]))
+            if begun == "still":  # no motion to measure: try again at the slower rate
+                self._foe_at += FOE_SETTLED_EVERY_S - FOE_EVERY_S
+            elif isinstance(begun, tuple):
+                if t - self._last_t < FOE_SPLIT_BELOW_S:
+                    self._pending = begun  # finished next frame (halves the peak cost)
+                else:
+                    self._add_foe(t, self._foe_finish(begun))
+        self._last_t = t
         while self._foes and self._foes[0][0] <= t - self.cfg.foe_window_s - 1e-9:
             self._foes.popleft()
         if len(self._foes) < FOE_MIN_MEASURES:
@@ -197,39 +232,50 @@ class Course(Stage[CourseResult]):
         ys = np.fromiter((f[2] for f in self._foes), float)
         return (float(np.clip(np.median(xs), 0, w - 1)), float(np.clip(np.median(ys), 0, h - 1)))
 
-    def _measure_foe(self, grey: np.ndarray, t: float) -> tuple[float, float] | None:
-        """One travel direction, as a point of the image, or ``None``: corners of the whole frame
-        :data:`FOE_BASELINE_S` back tracked into this one (pyramidal Lucas-Kanade; the
-        pipeline's own tracks lie on the foreground only), the essential matrix of the two
-        views, its translation."""
+    def _add_foe(self, t: float, found: tuple[float, float] | None) -> None:
+        if found is not None:
+            self._foes.append((t, found[0], found[1]))
+
+    def _foe_begin(self, grey: np.ndarray, t: float) -> _FoePending | str | None:
+        """The first half of one measurement of the travel direction (:meth:`_foe_finish`
+        the second): corners of the whole frame :data:`FOE_BASELINE_S` back tracked into this
+        one (pyramidal Lucas-Kanade; the pipeline's own tracks lie on the foreground only).
+        ``"still"`` when they hardly moved, ``None`` when too few were found."""
         base = self._baseline(t, FOE_BASELINE_S)
         if base is None:
             return None
         prev = base[1]
-        shrink = min(1.0, FOE_MAX_WIDTH_PX / grey.shape[1])
-        if shrink < 1.0:  # the direction needs no more pixels than this (speed)
-            size = (FOE_MAX_WIDTH_PX, max(8, int(round(grey.shape[0] * shrink))))
-            prev = cv2.resize(prev, size, interpolation=cv2.INTER_AREA)
-            grey = cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
+        shrink = 1.0
+        while grey.shape[1] > FOE_MAX_WIDTH_PX:  # the direction needs no more pixels (speed)
+            prev, grey, shrink = cv2.pyrDown(prev), cv2.pyrDown(grey), shrink / 2.0
         then = cv2.goodFeaturesToTrack(prev, FOE_MAX_TRACKS, 0.01, 8)
         if then is None or len(then) < FOE_MIN_TRACKS:
             return None
         now, status, _ = cv2.calcOpticalFlowPyrLK(prev, grey, then, None, winSize=(15, 15),
                                                   maxLevel=3)
+        tracked = status[:, 0] == 1
+        if (not tracked.any()
+                or float(np.median(np.linalg.norm((now - then)[tracked, 0], axis=1))) < 0.5):
+            return "still"
+        return (t, prev, grey, shrink, then, now, tracked)
+
+    def _foe_finish(self, begun: _FoePending) -> tuple[float, float] | None:
+        """The second half: the corners tracked back (forward-backward check), the essential
+        matrix of the two views (RANSAC), its translation as a point of the image, px, or
+        ``None`` when no one forward motion explains most of the corners."""
+        _, prev, grey, shrink, then, now, tracked = begun
         back, status_b, _ = cv2.calcOpticalFlowPyrLK(grey, prev, now, None, winSize=(15, 15),
                                                      maxLevel=3)
-        ok = ((status[:, 0] == 1) & (status_b[:, 0] == 1)
+        ok = (tracked & (status_b[:, 0] == 1)
               & (np.linalg.norm((back - then)[:, 0], axis=1) < FOE_FB_PX))
         if int(ok.sum()) < FOE_MIN_TRACKS:
             return None
         p0 = then[ok, 0].astype(np.float64)
         p1 = now[ok, 0].astype(np.float64)
-        if float(np.median(np.linalg.norm(p1 - p0, axis=1))) < 0.5:
-            return None  # hardly moved: no direction to measure
         h, w = grey.shape[:2]
         f = self.focal_px(w)
         k = np.array([[f, 0.0, w / 2.0], [0.0, f, h / 2.0], [0.0, 0.0, 1.0]])
-        e, mask = cv2.findEssentialMat(p0, p1, k, method=cv2.RANSAC, prob=0.999, threshold=1.0,
+        e, mask = cv2.findEssentialMat(p0, p1, k, method=FOE_METHOD, prob=0.999, threshold=1.0,
                                        maxIters=200)
         if e is None or e.shape != (3, 3):
             return None
@@ -297,13 +343,28 @@ class Course(Stage[CourseResult]):
         d = np.median(tracks.points[i_now] - pts_b[i_base], axis=0)
         return float(d[0]), float(d[1])
 
+    def _match(self, name: str, prev: np.ndarray, grey: np.ndarray,
+               box: tuple[int, int, int, int], prev_centre: tuple[float, float]
+               ) -> tuple[int, np.ndarray] | None:
+        """:func:`match_scales` of window ``name``, from its best scale of the last frame when
+        that is recent and no full search is due (FULL_SEARCH_S)."""
+        last = self._best.get(name)
+        start = (last[1] if last is not None and not self._full and self._t - last[0] <= 0.25
+                 else None)
+        found = match_scales(prev, grey, box, prev_centre, self.scales, SEARCH_PX,
+                             MAX_TEMPLATE_PX, coarse=True, crop_at_edges=True, start=start)
+        if found is None:
+            self._best.pop(name, None)
+        else:
+            self._best[name] = (self._t, found[0])
+        return found
+
     def _half_scale(self, prev: np.ndarray, grey: np.ndarray, box: tuple[int, int, int, int],
                     shift: tuple[float, float]) -> float | None:
         """The scale of one half of the window ahead, or ``None`` (no match or a poor one)."""
         x, y, w, h = box
-        found = match_scales(prev, grey, box, (x + w / 2.0 - shift[0], y + h / 2.0 - shift[1]),
-                             self.scales, SEARCH_PX, MAX_TEMPLATE_PX, coarse=True,
-                             crop_at_edges=True)
+        found = self._match("top" if y == self._box_y else "bottom", prev, grey, box,
+                            (x + w / 2.0 - shift[0], y + h / 2.0 - shift[1]))
         if found is None or float(found[1][found[0]]) < self.cfg.min_score:
             return None
         return refine(self.scales, found[1], found[0])
@@ -342,8 +403,15 @@ class Course(Stage[CourseResult]):
         box = (x0, y0, bw, bh)
         sx, sy = self._shift(tb, tracks)
         centre = (x0 + bw / 2.0, y0 + bh / 2.0)
-        found = match_scales(prev, grey, box, (centre[0] - sx, centre[1] - sy), self.scales,
-                             SEARCH_PX, MAX_TEMPLATE_PX, coarse=True, crop_at_edges=True)
+        self._t, self._box_y = t, y0
+        if self._started_at is None:
+            self._started_at = t
+        # in full: every FULL_SEARCH_S, and over the first FULL_SEARCH_S after a start
+        self._full = (t - self._full_at >= FULL_SEARCH_S - 1e-9
+                      or t - self._started_at < FULL_SEARCH_S - 1e-9)
+        if self._full:
+            self._full_at = t
+        found = self._match("ahead", prev, grey, box, (centre[0] - sx, centre[1] - sy))
         if found is None:
             return None
         best, scores = found

@@ -77,14 +77,17 @@ MIN_VISIBLE_FRACTION = 0.5
 def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, int],
                  prev_centre: tuple[float, float], scales: np.ndarray, search_px: int,
                  max_side_px: int, coarse: bool = False,
-                 crop_at_edges: bool = False) -> tuple[int, np.ndarray] | None:
+                 crop_at_edges: bool = False, start: int | None = None
+                 ) -> tuple[int, np.ndarray] | None:
     """Score each scale: the current window ``box`` against the baseline frame around
     ``prev_centre`` enlarged by the scale.
 
     With ``coarse``, every other scale is scored first, then the two neighbours of the best
     one (and of a better neighbour, until the best has both neighbours scored): the same best
     scale and refinement whenever the scores rise to one peak and fall, for about 6 of the 10
-    matches. Scales not scored are left at -1.
+    matches. Scales not scored are left at -1. With ``start`` as well (a scale index, e.g. the
+    best of the last frame: a window's scale changes little from frame to frame), the search
+    begins there and climbs to the nearest peak: 3-5 matches.
 
     With ``crop_at_edges``, when the baseline region of a scale runs off the frame, the template
     is cropped by the same part, so the scale is scored on what both frames show. Without it
@@ -152,7 +155,7 @@ def match_scales(prev: np.ndarray, curr: np.ndarray, box: tuple[int, int, int, i
         for i in range(n):
             score(i)
     else:
-        for i in range(0, n, 2):
+        for i in ((min(max(0, start), n - 1),) if start is not None else range(0, n, 2)):
             score(i)
         while True:
             best = int(np.argmax(scores))
