@@ -152,7 +152,7 @@ def test_a_chosen_gap_is_kept_when_its_side_looks_worse_on_the_way() -> None:
     assert thesis.decide(Threat(0.9, 0.9, 0.1), [], W, 1 / 15).command is Command.RIGHT
 
 
-def test_a_return_begun_goes_on_at_a_steady_speed_while_the_side_stays_under_on() -> None:
+def test_a_return_goes_on_steadily_and_waits_for_a_side_that_flickers() -> None:
     # the stages that measure expansion need a steady motion: a return that stopped and went
     # on with each flicker of a side's threat between off_ and on_threshold left them blind
     cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4)
@@ -164,8 +164,47 @@ def test_a_return_begun_goes_on_at_a_steady_speed_while_the_side_stays_under_on(
     vys = [c.decide(th, [], W, 5.0 + (i + 1) / 15).velocity.vy_mps
            for i, th in enumerate(flicker)]
     assert all(v == pytest.approx(vys[0]) and v < 0 for v in vys)
-    # over on_threshold it stops; it begins again only under off_threshold
+    # over on_threshold it stops; it begins again once that side has stayed under
+    # off_threshold for a second (a threat that flickers off for a frame is still there)
     assert c.decide(Threat(0.0, 0.0, 0.6), [], W, 6.0).velocity.vy_mps == 0.0
     assert c.decide(Threat(0.0, 0.0, 0.35), [], W, 6.1).velocity.vy_mps == 0.0
-    assert c.decide(Threat(0.0, 0.0, 0.1), [], W, 6.2).velocity.vy_mps < 0
+    assert c.decide(Threat(0.0, 0.0, 0.0), [], W, 6.2).velocity.vy_mps == 0.0
+    assert c.decide(Threat(0.0, 0.0, 0.1), [], W, 7.0).velocity.vy_mps == 0.0
+    assert c.decide(Threat(0.0, 0.0, 0.1), [], W, 7.2).velocity.vy_mps < 0
 
+
+def test_no_gap_back_toward_what_the_last_avoidance_passed_until_it_is_behind() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, pass_depth_m=2.0)
+    c = GapController(cfg)
+    _fly(c, [_ob(300, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)  # a car just right of the centre
+    assert c.state is Command.LEFT
+    _fly(c, [], 0.3, 3.0)  # passed it on the left, flying on beside it
+    assert c.state is Command.FORWARD and c.x_m < 2.0 + 2.0  # not past it yet
+    # the next car, with a gap on either side; the right one is the cheaper (back toward the
+    # course) but leads into the car beside, out of view: it goes left
+    ahead = [_ob(140, 520, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(ahead, W, cfg), ahead, W, 3.0).command is Command.LEFT
+    assert c._target_y is not None and c._target_y > c.y_m
+    # once past, the cheaper gap is taken again
+    fresh = GapController(cfg)
+    fresh.y_m = c.y_m
+    assert fresh.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0).command is Command.RIGHT
+
+
+
+def test_the_slide_back_waits_for_what_the_space_stage_sees_on_its_way() -> None:
+    cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4,
+                         ttc_threat_s=2.0)
+    c = GapController(cfg)
+    _fly(c, [_ob(300, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)  # left round a tree
+    _fly(c, [], 0.3, 5.0)
+    assert c.y_m > 0.5  # left of the course, past the tree: the slide back goes right
+    # a tree 1.5 s ahead, right of the centre (off the course, so no threat of its own) and
+    # within the slide's reach: the slide waits; on the far left it does not
+    right = [_cell(360, 440, 100, 1.5)]
+    assert c.decide(sector_threat(right, W, cfg), right, W, 5.0).velocity.vy_mps == 0.0
+    left = [_cell(0, 80, 100, 1.5)]
+    assert c.decide(sector_threat(left, W, cfg), left, W, 5.1).velocity.vy_mps < 0
+    # ... nor for the tree when it is further than ttc_threat_s
+    far = [_cell(360, 440, 100, 4.0)]
+    assert c.decide(sector_threat(far, W, cfg), far, W, 5.2).velocity.vy_mps < 0

@@ -22,7 +22,10 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
-  ``return_lateral_mps`` while that side looks free, and turns back to the course heading.
+  ``return_lateral_mps`` once that side has looked free for :data:`RETURN_CLEAR_S` and nothing
+  the space stage measured stands in the slide's way, goes on steadily while that side stays
+  under ``on_threshold``, and turns back to the course heading. Until then, what it passed is
+  beside it: a new avoidance takes no gap back toward it, and a scan turns away from it first.
 """
 
 from __future__ import annotations
@@ -38,10 +41,13 @@ from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
 
 COLUMNS = 64  # columns of the free-space profile
 MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
+#: a slide back to the course begins only after the side it goes to has looked free this long
+#: (a threat there that flickers off for a frame is still there), s
+RETURN_CLEAR_S = 1.0
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
-                  ttc_threat_s: float | None = None) -> np.ndarray:
+                  ttc_threat_s: float | None = None, within_s: float = math.inf) -> np.ndarray:
     """``(columns,)`` the largest threat of the obstacles whose box covers each column.
 
     With ``ttc_threat_s``, a strip of the space stage (``kind = "column"``) off the course counts
@@ -52,7 +58,7 @@ def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = C
     for ob in obstacles:
         threat = ob.threat
         if (threat <= 0 and ttc_threat_s is not None and ob.kind == "column" and ob.approaching
-                and math.isfinite(ob.ttc_s) and ob.ttc_s > 0):
+                and math.isfinite(ob.ttc_s) and 0 < ob.ttc_s <= within_s):
             threat = min(1.0, ttc_threat_s / ob.ttc_s)
         if threat <= 0:
             continue
@@ -122,6 +128,12 @@ class GapController(Controller):
         self._no_gap = False
         self._settled_since: float | None = None
         self._returning = False  # sliding back to the course
+        self._side_seen_t = -math.inf  # when the course's side last looked threatening
+        # the side of the last avoidance, kept until the vehicle has flown past what it avoided
+        # (that is beside it then, out of the camera's view): no gap the other way till then
+        self._passed_side: Command | None = None
+        self._passed_until_x = -math.inf
+        self._forbid = 0.0  # the sign of the moves gap_shift leaves out (0: none)
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -168,6 +180,8 @@ class GapController(Controller):
                 continue  # narrower than the footprint
             bearing = min(max(0.0, lo), hi)
             shift = d * math.tan(bearing)
+            if shift * self._forbid > 0.05:
+                continue  # back toward what the last avoidance passed and is beside it now
             cost = abs(self.y_m + shift) + 0.5 * abs(shift)
             if best is None or cost < best[0]:
                 best = (cost, shift)
@@ -175,18 +189,32 @@ class GapController(Controller):
 
     def _direction(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
                    ) -> Command:
-        """Toward the cheapest gap (and set the target offset); the thesis's rule without one."""
+        """Toward the cheapest gap (and set the target offset); the thesis's rule without one.
+        Until what the last avoidance passed is behind, no gap is taken back toward it."""
+        passing = self._passed_side is not None and self.x_m < self._passed_until_x
+        self._forbid = (-1.0 if self._passed_side is Command.LEFT else 1.0) if passing else 0.0
         shift = self.gap_shift(threat, obstacles, width_px)
+        self._forbid = 0.0
         d = self._distance_m(obstacles)
         self._return_after_x = self.x_m + d + self.cfg.pass_depth_m
         self._no_gap = shift is None
         if shift is None or abs(shift) < 0.05:
             side = super()._direction(threat, obstacles, width_px)
+            if passing:
+                assert self._passed_side is not None
+                side = self._passed_side
             self._target_y = self.y_m + (1.0 if side is Command.LEFT else -1.0) * \
                 self.cfg.footprint_m
             return side
         self._target_y = self.y_m + shift
         return Command.LEFT if shift > 0 else Command.RIGHT
+
+    def _remembered(self, side: Command, t_s: float) -> Command:
+        """The thesis's side memory, and until what the last avoidance passed is behind."""
+        if (self._passed_side is not None and self.x_m < self._passed_until_x
+                and side is not self._passed_side):
+            return self._passed_side
+        return super()._remembered(side, t_s)
 
     # -- dead reckoning -------------------------------------------------------------------------
     def _integrate(self, t_s: float) -> None:
@@ -243,9 +271,10 @@ class GapController(Controller):
                     self._settled_since = t_s
                 if t_s - self._settled_since >= c.settle_s:  # at the gap, the way clear: go
                     self._side, self._side_until = cmd, t_s + c.side_memory_s
+                    self._passed_side, self._passed_until_x = cmd, self._return_after_x
                     self._settled_since, self._target_y = None, None
                     self._clear_since = None
-                    return self._forward(threat)
+                    return self._forward(threat, obstacles, width_px, t_s)
             else:
                 self._settled_since = None
             return self._out(cmd, out.velocity)
@@ -257,10 +286,13 @@ class GapController(Controller):
                 self._side, self._side_until = None, -math.inf
                 self._clear_since = t_s - c.hold_s
                 return self._out(before, self._velocity(before))
+        if before in (Command.LEFT, Command.RIGHT):
+            self._passed_side, self._passed_until_x = before, self._return_after_x
         self._target_y = None
-        return self._forward(threat)
+        return self._forward(threat, obstacles, width_px, t_s)
 
-    def _forward(self, threat: Threat) -> ControlOutput:
+    def _forward(self, threat: Threat, obstacles: Sequence[Obstacle] = (), width_px: int = 0,
+                 t_s: float = math.inf) -> ControlOutput:
         """Cruise; once the obstacle is passed, slide back toward the course while that side
         looks free, and turn back to the course heading."""
         c = self.cfg
@@ -276,13 +308,36 @@ class GapController(Controller):
             # motion (the space stage, the course stage's expansion) keep measuring on the way
             side = threat.left if self.y_m < 0 else threat.right
             limit = c.on_threshold if self._returning else c.off_threshold
-            self._returning = side < limit and threat.centre < limit
+            if side >= limit or threat.centre >= limit:
+                self._side_seen_t, self._returning = t_s, False
+            else:
+                self._returning = ((self._returning or t_s - self._side_seen_t >= RETURN_CLEAR_S)
+                                   and not self._return_blocked(obstacles, width_px))
             if self._returning:
                 vy = -math.copysign(min(c.return_lateral_mps, abs(self.y_m)), self.y_m)
                 vy *= math.cos(self.yaw_rad)
         else:
             self._returning = False
         return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
+
+    def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
+        """Whether something stands in the way of the slide back: a column between straight
+        ahead and the slide's direction (and the footprint beyond it, 2 m on) holds an obstacle
+        on the course, or a cell of the space stage that will be reached within
+        ``ttc_threat_s`` (a parked car or a tree the sector threat does not show yet)."""
+        c = self.cfg
+        if width_px <= 0 or not obstacles:
+            return False
+        col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s,
+                            within_s=c.ttc_threat_s)
+        edges = np.linspace(0, width_px, COLUMNS + 1)
+        mid = np.arctan((width_px / 2.0 - (edges[:-1] + edges[1:]) / 2.0)
+                        / self._focal_px(width_px))  # left positive
+        reach = math.atan(c.return_lateral_mps / max(c.cruise_mps, 0.2)) \
+            + math.atan(c.footprint_m / 2.0)
+        toward = -1.0 if self.y_m > 0 else 1.0  # the course's side
+        band = (mid * toward >= 0.0) & (mid * toward <= reach)
+        return bool((col[band] >= c.off_threshold).any())
 
     def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = ()) -> ControlOutput:
         self.state = Command.STOP
@@ -315,6 +370,9 @@ class GapController(Controller):
             self._scan_dir = 1.0 if self.y_m <= 0 else -1.0  # toward the course first
             if abs(threat.left - threat.right) > 0.15:
                 self._scan_dir = 1.0 if threat.left < threat.right else -1.0
+            if self._passed_side is not None and self.x_m < self._passed_until_x:
+                # what the last avoidance passed is beside: turn away from it first
+                self._scan_dir = 1.0 if self._passed_side is Command.LEFT else -1.0
             self._scanned = 1
         if (self.yaw_rad - self._yaw_at_stop) * self._scan_dir >= limit:
             if self._scanned >= 2:  # looked both ways: back off a little and start over
