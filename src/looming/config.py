@@ -260,7 +260,8 @@ class DecisionConfig:
     min_obstacle_points: int = param(4, "obstacles need at least this many points",
                                      unit="points", lo=1, hi=1000)
     ttc_threat_s: float = param(
-        2.0, "an approaching obstacle with this time to contact or less is a full threat",
+        3.5, "an approaching obstacle with this time to contact or less is a full threat (clock: "
+        "a contact this far away is risk 0.5; docs/pipeline.md)",
         unit="s", lo=0.1, hi=60.0,
     )
     flow_points_full: int = param(
@@ -286,7 +287,7 @@ class DecisionConfig:
     )
     off_threshold: float = param(0.25, "hysteresis: stop avoiding below this", lo=0.0, hi=1.0)
     hold_s: float = param(
-        1.5, "keep avoiding at least this long after the threat goes (the obstacle's edge must "
+        3.0, "keep avoiding at least this long after the threat goes (the obstacle's edge must "
         "clear the drone)", unit="s", lo=0.0, hi=30.0,
     )
     side_memory_s: float = param(
@@ -294,11 +295,13 @@ class DecisionConfig:
         "drone (0 = off)", unit="s", lo=0.0, hi=60.0,
     )
     trigger: str = param(
-        "frame", "centre threat the controller uses: frame = this frame's (thesis); clock = the "
-        "predicted contact's risk (course stage)",
+        "clock", "centre threat the controller uses: frame = this frame's (thesis); clock = the "
+        "predicted contact's risk (needs the expansion cue)",
         choices=("frame", "clock"),
     )
-    clock_window_s: float = param(0.5, "clock: the predicted contact is the median of the "
+    hold_on_view: bool = param(True, "clock: an avoidance also lasts while a group of points in "
+                               "the centre is a threat by this frame's cues, on the course or not")
+    clock_window_s: float = param(1.0, "clock: the predicted contact is the median of the "
                                   "predictions of this long", unit="s", lo=0.0, hi=10.0)
     ground_row: float = param(
         0.6, "obstacles whose top edge is below this fraction of the height are ground, no threat "
@@ -325,8 +328,8 @@ class DecisionConfig:
 class CourseConfig:
     """The collision course: the FOE, on-course obstacles and the window ahead (perception/course.py)."""
 
-    enabled: bool = param(False, "keep only obstacles on the collision course and measure the "
-                          "window ahead (on in --config course; off = every obstacle counts)")
+    enabled: bool = param(True, "keep only obstacles on the collision course and measure the "
+                          "window ahead (off = every obstacle counts, as in --config thesis)")
     window_fraction: float = param(0.25, "side of the window ahead, as a fraction of the frame's",
                                    unit="fraction", lo=0.05, hi=1.0)
     baseline_s: float = param(0.5, "the window ahead is matched against the frame this long ago",
@@ -337,7 +340,10 @@ class CourseConfig:
                               "angle contains the FOE", unit="deg", lo=0.0, hi=45.0)
     hfov_deg: float = param(90.0, "the camera's horizontal field of view (turns margin_deg into "
                             "pixels)", unit="deg", lo=10.0, hi=170.0)
-    foe: str = param("centre", "where the FOE is: centre = the image centre; online = the median "
+    footprint_m: float = param(0.0, "an approaching obstacle's box is also grown by this at its "
+                               "depth (time to contact x decision.cruise_mps): the vehicle's width",
+                               unit="m", lo=0.0, hi=10.0)
+    foe: str = param("online", "where the FOE is: centre = the image centre; online = the median "
                      "of the travel directions measured over foe_window_s", choices=("centre", "online"))
     foe_window_s: float = param(10.0, "online FOE: the median of the directions measured over this long",
                                 unit="s", lo=1.0, hi=600.0)

@@ -100,7 +100,10 @@ def test_sim_video_on_a_full_disk_stops_with_valid_results(small_disk, tmp_path)
     from tests.cli.test_signals import SCENARIO
 
     scenario = tmp_path / "s.toml"
-    scenario.write_text(SCENARIO.replace("noise_std = 2.0", "noise_std = 12.0"))
+    # noisy frames (large video frames) and a longer flight: the disk fills during a run
+    scenario.write_text(SCENARIO.replace("noise_std = 2.0", "noise_std = 12.0")
+                        .replace("goal_x_m = 2.5", "goal_x_m = 4.5")
+                        .replace("max_time_s = 5.0", "max_time_s = 8.0"))
     out = small_disk / "sim"
     fill_to(small_disk, (1 << 20) + 150_000)  # the guard's margin and a little more
     code, err = run_cli(["sim", str(scenario), "--runs", "3", "--video", "--out", str(out),

@@ -120,17 +120,17 @@ def test_bottle_clip_is_reported_approaching_in_the_centre_before_the_last_fifth
     assert all(math.isfinite(o["ttc_s"]) for o in hits[0]["obstacles"] if o["ttc_s"] is not None)
 
 
-@pytest.mark.parametrize("config", [None, "course"])
-def test_a_run_that_avoids_on_most_frames_points_to_the_course_preset(tmp_path, capsys, config):
-    """Riding behind a car (GOPR0255 at 10 fps, as the collision evaluation reads it): the
-    thesis's decision avoids on most of the first 200 frames and the run says what to use
-    instead; with --config course it does not."""
+@pytest.mark.parametrize("config", ["frame", None, "course"])
+def test_a_run_that_avoids_on_most_frames_points_to_the_course_stage(tmp_path, capsys, config):
+    """Riding behind a car (GOPR0255 at 10 fps, as the collision evaluation reads it): with
+    the course stage off (--config frame) the decision avoids on most of the first 200 frames
+    and the run says what to use instead; with the defaults (= --config course) it does not."""
     folder = data_path("dronet-zurich-bicycle", "GOPR0255")
     args = ["run", str(folder), "--fps", "10", "--out", str(tmp_path / "out"), "--no-video",
             "--max-frames", "200", "--no-progress"] + (["--config", config] if config else [])
     assert main(args) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     avoid = 1.0 - summary["commands"].get("forward", 0) / sum(summary["commands"].values())
-    hinted = "--config course" in capsys.readouterr().out
-    assert hinted == (config is None)
+    hinted = "course.enabled=true" in capsys.readouterr().out
+    assert hinted == (config == "frame")
     assert (avoid > 0.5) == hinted

@@ -29,7 +29,9 @@ def _centre_texture(n=20):
 
 
 def test_the_risk_rises_through_frames_without_measurements_and_is_full_at_contact():
-    clock = ContactClock(Config())  # tau = decision.ttc_threat_s = 2 s
+    cfg = Config()
+    cfg.decision.ttc_threat_s = 2.0  # tau
+    clock = ContactClock(cfg)
     assert clock.update(_frame(0.0), WIDTH) == 0.0  # nothing predicted yet
     r0 = clock.update(_frame(1.0, [_approaching(120, 4.0)]), WIDTH)
     assert clock.contact_s == pytest.approx(5.0)

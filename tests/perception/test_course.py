@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from looming import Command, Config, Pipeline
+from looming import Command, Pipeline
 from looming.config import load_toml
 from looming.perception.course import contains
 from looming.sources.synthetic import ApproachScene, texture
@@ -95,8 +95,8 @@ def test_an_object_coming_at_a_still_camera_is_on_its_course_wherever_it_is():
 
 
 def test_switched_off_every_obstacle_counts_and_there_is_no_window_ahead():
-    cfg = Config()
-    assert not cfg.course.enabled and cfg.decision.trigger == "frame"  # the defaults
+    cfg = load_toml("frame")
+    assert not cfg.course.enabled and cfg.decision.trigger == "frame"
     pipe = Pipeline(cfg)
     results = [pipe.process(img, t) for img, t, _ in _forward_flight(n=20)]
     assert all(o.kind == "points" and o.on_course for r in results for o in r.obstacles)

@@ -1,3 +1,6 @@
+import dataclasses
+import math
+
 import pytest
 
 from looming.config import DecisionConfig
@@ -91,3 +94,76 @@ def test_the_confirm_memory_holds_only_the_window():
     for k in range(50):
         c.decide(Threat(0.0, 0.9, 0.0), [_ob(110, 30, 0.9)], 300, 0.1 * k)
     assert len(c._above) == 1  # a long flight does not grow it
+
+
+def _clock_frames(decision, obstacles_at, n, fps=10.0):
+    """Run ``decision`` on ``n`` frames (300 x 200) whose course stage found
+    ``obstacles_at(i)``; the commands."""
+    import numpy as np
+
+    from looming.perception.base import FrameState
+    from looming.perception.course import CourseResult
+    from looming.perception.tracking import _no_tracks
+
+    out = []
+    for i in range(n):
+        frame = FrameState(np.zeros((200, 300), np.uint8), i / fps, 1 / fps)
+        frame.results["tracking"] = _no_tracks()
+        frame.results["course"] = CourseResult((150.0, 100.0), None, tuple(obstacles_at(i)))
+        out.append(decision.process(frame).control.command)
+    return out
+
+
+@pytest.mark.parametrize("hold_on_view", [True, False])
+def test_stepping_aside_the_avoidance_lasts_while_what_it_avoids_is_in_the_centre(hold_on_view):
+    """The clock starts an avoidance for a car on the course; stepping aside, the car's points
+    stay in the centre of the view off the course (they translate, no longer containing the
+    FOE) and near by their flow. With ``hold_on_view`` the avoidance lasts until they leave the
+    centre (then ``hold_s``); without it, it ends ``hold_s`` after the clock's risk fell."""
+    from looming.config import Config
+    from looming.perception.decision import Decision
+
+    cfg = Config()
+    cfg.decision.hold_on_view = hold_on_view
+    car = Obstacle(bbox_px=(110, 60, 80, 60), centre_px=(150.0, 90.0), n_points=30, n_near=30,
+                   near_fraction=1.0, near=True, scale=1.2, score=0.9, approaching=True,
+                   ttc_s=1.0, on_course=True)
+
+    clear_ahead = Obstacle(bbox_px=(112, 75, 75, 50), centre_px=(150.0, 100.0), n_points=0,
+                           scale=1.0, score=0.9, approaching=False, ttc_s=math.inf,
+                           on_course=True, kind="ahead")
+
+    def seen(i):
+        if i < 5:  # heading at it
+            return [dataclasses.replace(car, ttc_s=1.0 - 0.1 * i)]
+        if i < 60:  # beside the line of flight, still in the centre, near by its flow
+            return [dataclasses.replace(car, on_course=False, approaching=False,
+                                        ttc_s=math.inf, scale=1.0), clear_ahead]
+        return [clear_ahead]  # passed
+
+    commands = _clock_frames(Decision(cfg.decision), seen, 100)
+    first = next(i for i, c in enumerate(commands) if c is not Command.FORWARD)
+    back = next(i for i in range(first, 100) if commands[i] is Command.FORWARD)
+    assert first <= 5
+    hold = int(round(cfg.decision.hold_s * 10))
+    if hold_on_view:
+        assert back >= 60 + hold - 1  # until the car left the centre, then the hold
+    else:
+        # the clock's 1 s median turns clear, then the hold: the car still in the centre
+        assert back <= 5 + int(round(cfg.decision.clock_window_s * 10)) + hold + 1 < 60
+
+
+def test_without_the_expansion_cue_the_clock_gives_way_to_the_frames_threat():
+    """flow-only mode (no proximity stage, no times to contact): the clock would never predict a
+    contact, so the decision uses this frame's threat, and near points ahead still turn it."""
+    from looming.config import Config
+    from looming.perception.decision import Decision
+
+    cfg = Config()
+    assert cfg.decision.trigger == "clock"
+    near = Obstacle(bbox_px=(110, 60, 80, 60), centre_px=(150.0, 90.0), n_points=30, n_near=30,
+                    near_fraction=1.0, near=True, on_course=True)
+    flow_only = _clock_frames(Decision(cfg.decision, use_expansion=False), lambda i: [near], 5)
+    assert flow_only[0] is not Command.FORWARD
+    with_clock = _clock_frames(Decision(cfg.decision), lambda i: [near], 5)
+    assert all(c is Command.FORWARD for c in with_clock)  # the clock: no time to contact, no risk

@@ -6,13 +6,14 @@ import cv2
 import numpy as np
 
 from looming import Config, Pipeline
+from looming.config import load_toml
 from looming.sources.synthetic import texture
 
 W, H, FPS = 320, 240, 15.0
 
 
 def _config(**space: object) -> Config:
-    cfg = Config()
+    cfg = load_toml("frame")  # the space stage on its own: no window ahead, no clock
     cfg.space.enabled = True
     cfg.decision.ttc_threat_s = 0.1  # the camera flies on whatever it sees (the zoom goes on)
     for k, v in space.items():

@@ -103,11 +103,12 @@ HINT_MIN_FRAMES = 60
 
 
 def course_hint(commands: dict[str, int], course_on: bool) -> str | None:
-    """The hint for ``--config course`` after a run that avoided on most frames, or ``None``."""
+    """The hint to turn the course stage on after a run that avoided on most frames, or ``None``."""
     n = sum(commands.values())
     avoid = n - commands.get("forward", 0)
     if course_on or n < HINT_MIN_FRAMES or avoid <= HINT_AVOID_SHARE * n:
         return None
-    return (f"note: {100.0 * avoid / n:.0f} % of the frames were avoidance commands; on footage "
-            "from a camera moving through the world, --config course keeps only what lies on "
-            "the collision course (docs/pipeline.md)")
+    return (f"note: {100.0 * avoid / n:.0f} % of the frames were avoidance commands with the "
+            "course stage off; on footage from a camera moving through the world, the defaults "
+            "(or --set course.enabled=true) keep only what lies on the collision course "
+            "(docs/pipeline.md)")

@@ -51,7 +51,9 @@ def add_config_options(p: argparse.ArgumentParser, mode: bool = True) -> None:
         p.add_argument("--mode", default="proposed",
                        help="proposed | no-foreground | flow-only | template-only (thesis ablations)")
     p.add_argument("--config", metavar="FILE.toml",
-                   help="load parameters from a TOML file, or a preset by name: thesis (the method as written)")
+                   help="load parameters from a TOML file, or a preset by name: thesis (the method as "
+                   "written), frame (every obstacle a threat, frame by frame: no collision course), "
+                   "course (the defaults)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="STAGE.KEY=VALUE",
                    help="override one parameter (repeatable), e.g. --set features.max_corners=400")
 

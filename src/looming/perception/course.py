@@ -138,9 +138,10 @@ class Course(Stage[CourseResult]):
     name = "course"
     section = "course"
 
-    def __init__(self, cfg: CourseConfig, expansion: bool = True) -> None:
+    def __init__(self, cfg: CourseConfig, expansion: bool = True, speed_mps: float = 1.0) -> None:
         self.cfg = cfg
         self.expansion = expansion
+        self.speed_mps = speed_mps
         self.scales = np.round(np.arange(1.0, SCALE_MAX + 1e-9, SCALE_STEP), 4)
         self._frames: deque[tuple[float, np.ndarray]] = deque()
         self.tracks = TrackHistory(cfg.baseline_s)
@@ -158,7 +159,8 @@ class Course(Stage[CourseResult]):
     @classmethod
     def from_config(cls, config: Config) -> Course:
         # the window ahead is an expansion cue: off with the proximity stage (flow-only mode)
-        return cls(config.course, expansion=config.proximity.enabled)
+        return cls(config.course, expansion=config.proximity.enabled,
+                   speed_mps=config.decision.cruise_mps)
 
     def reset(self) -> None:
         self._frames.clear()
@@ -188,7 +190,7 @@ class Course(Stage[CourseResult]):
         margin = self.margin_px(w)
         obstacles = tuple(
             dataclasses.replace(ob, on_course=contains(ob.bbox_px, self._centre(ob, tracks, base, foe),
-                                                       margin))
+                                                       margin + self.footprint_px(ob, w)))
             for ob in frame.get("proximity", ProximityResult).obstacles)
         ahead = self._ahead(grey, t, foe, tracks) if self.expansion else None
         return CourseResult(foe, ahead, obstacles + ((ahead,) if ahead is not None else ()))
@@ -197,6 +199,15 @@ class Course(Stage[CourseResult]):
         h, w = frame.grey.shape[:2]
         return CourseResult((w / 2.0, h / 2.0), None,
                             frame.get("proximity", ProximityResult).obstacles)
+
+    def footprint_px(self, ob: Obstacle, width_px: int) -> float:
+        """``footprint_m`` seen at ``ob``'s depth (its time to contact times the cruise speed),
+        px: at most the focal length (45 degrees); 0 for an obstacle not approaching."""
+        if self.cfg.footprint_m <= 0 or not (ob.approaching and math.isfinite(ob.ttc_s)):
+            return 0.0
+        f = self.focal_px(width_px)
+        depth = max(1e-6, ob.ttc_s * self.speed_mps)
+        return min(f, f * self.cfg.footprint_m / depth)
 
     def focal_px(self, width_px: int) -> float:
         """The focal length in px of a frame ``width_px`` wide with ``hfov_deg``."""

@@ -245,9 +245,10 @@ class Decision(Stage[DecisionResult]):
         self.controller.reset()
         self.watch.reset()
 
-    def _threat(self, ob: Obstacle, height: int) -> float:
+    def _threat(self, ob: Obstacle, height: int, course: bool = True) -> float:
         cfg = self.cfg
-        if not ob.on_course or (ob.kind == "points" and ob.bbox_px[1] > cfg.ground_row * height):
+        if ((course and not ob.on_course)
+                or (ob.kind == "points" and ob.bbox_px[1] > cfg.ground_row * height)):
             return 0.0
         return obstacle_threat(ob.n_near, ob.near_fraction, ob.near, ob.approaching, ob.ttc_s,
                                cfg, use_flow=self.use_flow, use_expansion=self.use_expansion)
@@ -265,9 +266,17 @@ class Decision(Stage[DecisionResult]):
         tracks = frame.get("tracking", TrackingResult)
         lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg)
         threat = sector_threat(obstacles, width, cfg) if obstacles else Threat()
-        if cfg.trigger == "clock":
+        if cfg.trigger == "clock" and self.use_expansion:  # the clock needs times to contact
             self.watch.update(frame.t_s, [ob for ob in obstacles if ob.threat > 0 or ob.kind == "ahead"])
             risk = self.watch.risk(frame.t_s, cfg.ttc_threat_s)
+            if cfg.hold_on_view and getattr(self.controller, "state", None) in (Command.LEFT,
+                                                                            Command.RIGHT):
+                # stepping aside, what it avoids translates without growing and is off the
+                # course: the avoidance lasts while a point obstacle in the centre is a threat
+                # by this frame's cues, on the course or not (then hold_s)
+                seen = [dataclasses.replace(ob, threat=self._threat(ob, height, course=False))
+                        for ob in found if ob.kind == "points"]
+                risk = max(risk, sector_threat(seen, width, cfg).centre) if seen else risk
             threat = Threat(threat.left, risk, threat.right)
         threat = combine(threat, lost)
         control = self.controller.decide(threat, obstacles, width, frame.t_s)
