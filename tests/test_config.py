@@ -69,6 +69,9 @@ def test_modes_switch_stages_without_touching_the_original():
     base = Config()
     assert not Mode.NO_FOREGROUND.apply(base).foreground.enabled
     assert not Mode.FLOW_ONLY.apply(base).proximity.enabled
+    # the collision course is told by expansion: off with it
+    assert not Mode.FLOW_ONLY.apply(base).course.enabled and base.course.enabled
+    assert Mode.TEMPLATE_ONLY.apply(base).course.enabled
     assert not Mode.TEMPLATE_ONLY.apply(base).depth.enabled
     assert base.foreground.enabled and base.proximity.enabled and base.depth.enabled
     with pytest.raises(ConfigError, match="proposed"):

@@ -544,6 +544,9 @@ class Mode(str, enum.Enum):
             cfg.foreground.enabled = False
         elif self is Mode.FLOW_ONLY:
             cfg.proximity.enabled = False
+            # the collision course is told by expansion (the point an obstacle's image grows
+            # about, the window ahead): without it, every obstacle counts, as in the thesis
+            cfg.course.enabled = False
         elif self is Mode.TEMPLATE_ONLY:
             cfg.depth.enabled = False
         return cfg
