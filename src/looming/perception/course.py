@@ -7,10 +7,11 @@ obstacle's box contains the FOE now if and only if it will at contact. A facade,
 a tree beside the road or a shadow on the road below the horizon does not contain the FOE, and
 the vehicle passes it, however short its time to contact. This stage
 
-* places the FOE at the principal point (the image centre): on the bicycle sequences of
-  ``dronet-zurich-bicycle`` the essential-matrix estimate of the FOE (``cv2.findEssentialMat``,
-  90 degree field of view, 0.3 s baselines) has its median within 15 px of the centre of the
-  324 x 244 frames on the rides that go straight (docs/pipeline.md);
+* finds the FOE (``foe = "online"``, the default): the median, over ``foe_window_s``, of the
+  travel directions given by the essential matrix of whole-frame corners tracked over
+  :data:`FOE_BASELINE_S` (every :data:`FOE_EVERY_S` until :data:`FOE_MIN_MEASURES` stand, the
+  image centre until then, every :data:`FOE_SETTLED_EVERY_S` after; split over two frames
+  above 20 fps); ``foe = "centre"`` keeps it at the principal point (docs/pipeline.md);
 * marks each obstacle of the proximity stage ``on_course`` when its box, grown by
   ``margin_deg``, contains the point its image expands about; the decision gives the others no
   threat. For an obstacle with :data:`MIN_COURSE_TRACKS` points tracked over ``baseline_s``
