@@ -7,10 +7,11 @@ obstacle's box contains the FOE now if and only if it will at contact. A facade,
 a tree beside the road or a shadow on the road below the horizon does not contain the FOE, and
 the vehicle passes it, however short its time to contact. This stage
 
-* places the FOE at the principal point (the image centre): on the bicycle sequences of
-  ``dronet-zurich-bicycle`` the essential-matrix estimate of the FOE (``cv2.findEssentialMat``,
-  90 degree field of view, 0.3 s baselines) has its median within 15 px of the centre of the
-  324 x 244 frames on the rides that go straight (docs/pipeline.md);
+* finds the FOE (``foe = "online"``, the default): the median, over ``foe_window_s``, of the
+  travel directions given by the essential matrix of whole-frame corners tracked over
+  :data:`FOE_BASELINE_S` (every :data:`FOE_EVERY_S` until :data:`FOE_MIN_MEASURES` stand, the
+  image centre until then, every :data:`FOE_SETTLED_EVERY_S` after; split over two frames
+  above 20 fps); ``foe = "centre"`` keeps it at the principal point (docs/pipeline.md);
 * marks each obstacle of the proximity stage ``on_course`` when its box, grown by
   ``margin_deg``, contains the point its image expands about; the decision gives the others no
   threat. For an obstacle with :data:`MIN_COURSE_TRACKS` points tracked over ``baseline_s``
@@ -138,9 +139,10 @@ class Course(Stage[CourseResult]):
     name = "course"
     section = "course"
 
-    def __init__(self, cfg: CourseConfig, expansion: bool = True) -> None:
+    def __init__(self, cfg: CourseConfig, expansion: bool = True, speed_mps: float = 1.0) -> None:
         self.cfg = cfg
         self.expansion = expansion
+        self.speed_mps = speed_mps
         self.scales = np.round(np.arange(1.0, SCALE_MAX + 1e-9, SCALE_STEP), 4)
         self._frames: deque[tuple[float, np.ndarray]] = deque()
         self.tracks = TrackHistory(cfg.baseline_s)
@@ -158,7 +160,8 @@ class Course(Stage[CourseResult]):
     @classmethod
     def from_config(cls, config: Config) -> Course:
         # the window ahead is an expansion cue: off with the proximity stage (flow-only mode)
-        return cls(config.course, expansion=config.proximity.enabled)
+        return cls(config.course, expansion=config.proximity.enabled,
+                   speed_mps=config.decision.cruise_mps)
 
     def reset(self) -> None:
         self._frames.clear()
@@ -188,7 +191,7 @@ class Course(Stage[CourseResult]):
         margin = self.margin_px(w)
         obstacles = tuple(
             dataclasses.replace(ob, on_course=contains(ob.bbox_px, self._centre(ob, tracks, base, foe),
-                                                       margin))
+                                                       margin + self.footprint_px(ob, w)))
             for ob in frame.get("proximity", ProximityResult).obstacles)
         ahead = self._ahead(grey, t, foe, tracks) if self.expansion else None
         return CourseResult(foe, ahead, obstacles + ((ahead,) if ahead is not None else ()))
@@ -197,6 +200,15 @@ class Course(Stage[CourseResult]):
         h, w = frame.grey.shape[:2]
         return CourseResult((w / 2.0, h / 2.0), None,
                             frame.get("proximity", ProximityResult).obstacles)
+
+    def footprint_px(self, ob: Obstacle, width_px: int) -> float:
+        """``footprint_m`` seen at ``ob``'s depth (its time to contact times the cruise speed),
+        px: at most the focal length (45 degrees); 0 for an obstacle not approaching."""
+        if self.cfg.footprint_m <= 0 or not (ob.approaching and math.isfinite(ob.ttc_s)):
+            return 0.0
+        f = self.focal_px(width_px)
+        depth = max(1e-6, ob.ttc_s * self.speed_mps)
+        return min(f, f * self.cfg.footprint_m / depth)
 
     def focal_px(self, width_px: int) -> float:
         """The focal length in px of a frame ``width_px`` wide with ``hfov_deg``."""
