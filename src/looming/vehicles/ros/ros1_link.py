@@ -101,6 +101,7 @@ class Ros1Link(RosLink):
         self.ardrone = ardrone or ArdroneConfig()
         self.node_name = cfg.node_name
         self._subs: list[Any] = []
+        self._opened_at = -float("inf")
 
     def open(self) -> None:
         rospy = _rospy()
@@ -128,6 +129,7 @@ class Ros1Link(RosLink):
         except (ValueError, rospy.exceptions.ROSException) as exc:
             self.close()
             raise LoomingError(f"cannot set up the ROS 1 node: {exc}") from None
+        self._opened_at = time.monotonic()
         log.info("ROS 1 node %s: %s -> %s", rospy.get_name(), self.image_topic,
                  self.topics["cmd"])
 
@@ -150,6 +152,22 @@ class Ros1Link(RosLink):
         """ardrone_autonomy's emergency toggle: cuts the motors in flight, clears an emergency
         state on the ground."""
         self.emergency()
+
+    #: in this long after the node opens, s, a one-off message (take-off, landing, reset) waits
+    #: for its topic's subscribers: rospy connects a new publisher to them asynchronously, and a
+    #: message published before a subscriber connected is lost (a take-off the drone never sees).
+    CONNECT_WAIT_S = 2.0
+
+    def _publish_empty(self, key: str) -> None:
+        pub = self.publishers.get(key)
+        if pub is None:
+            return
+        deadline = self._opened_at + self.CONNECT_WAIT_S
+        while pub.get_num_connections() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if pub.get_num_connections() == 0:
+            log.warning("nobody subscribes to %s: the %s message may be lost", pub.name, key)
+        super()._publish_empty(key)
 
     def cmd_subscribers(self) -> int:
         """Connections on the cmd topic (ardrone_autonomy, when it runs)."""
