@@ -208,3 +208,21 @@ def test_the_slide_back_waits_for_what_the_space_stage_sees_on_its_way() -> None
     # ... nor for the tree when it is further than ttc_threat_s
     far = [_cell(360, 440, 100, 4.0)]
     assert c.decide(sector_threat(far, W, cfg), far, W, 5.2).velocity.vy_mps < 0
+
+
+def test_a_scan_turns_within_scan_max_deg_of_the_course_wherever_it_starts() -> None:
+    cfg = DecisionConfig(strategy="gaps", stop_hover_s=0.2, scan_yaw_rate_radps=0.5,
+                         scan_max_deg=75.0)
+    c = GapController(cfg)
+    c.yaw_rad = math.radians(60.0)  # the last scan left the heading 60 degrees to the left
+    full = [_ob(0, W, 1.0)]
+    _fly(c, full, 0.0, 30.0)  # blocked all along: it looks both ways, again and again
+    assert c.state is Command.STOP
+    yaws = []
+    t = 30.0
+    while t < 60.0:
+        c.decide(sector_threat(full, W, cfg), full, W, t)
+        yaws.append(c.yaw_rad)
+        t += 1 / 15
+    assert max(abs(y) for y in yaws) < math.radians(75.0 + 5.0)
+    assert min(yaws) < 0 < max(yaws)  # both ways about the course

@@ -373,8 +373,12 @@ class GapController(Controller):
             if self._passed_side is not None and self.x_m < self._passed_until_x:
                 # what the last avoidance passed is beside: turn away from it first
                 self._scan_dir = 1.0 if self._passed_side is Command.LEFT else -1.0
+            if self.yaw_rad * self._scan_dir >= limit:
+                self._scan_dir = -self._scan_dir  # already turned that far: the other way
             self._scanned = 1
-        if (self.yaw_rad - self._yaw_at_stop) * self._scan_dir >= limit:
+        # the bound is from the course's heading, not from where this scan began: a scan that
+        # starts where the last one left the heading does not turn the drone round
+        if self.yaw_rad * self._scan_dir >= limit:
             if self._scanned >= 2:  # looked both ways: back off a little and start over
                 self._scanned, self._scan_dir, self._stop_since = 0, 0.0, t_s
                 return self._out(Command.STOP, Velocity(-0.3, 0.0))
