@@ -232,3 +232,36 @@ def test_a_still_camera_is_measured_at_the_slower_rate():
     gaps = np.diff([t for t in tries if t >= course_mod.FOE_BASELINE_S])
     assert len(gaps) >= 3 and gaps.min() >= course_mod.FOE_SETTLED_EVERY_S - 1e-6
     assert course.foe_px == (W / 2, H / 2)
+
+
+def test_the_stage_reads_a_frame_twice_as_large_the_same_way():
+    """The same flight at 320x240 and at 640x480 (rendered at that size, the texture's detail
+    scaling with it): the stage works on frames halved while wider than FOE_MAX_WIDTH_PX, so
+    the window ahead's times to contact agree, and its box is in the input's pixels."""
+    from looming.perception.course import FOE_MAX_WIDTH_PX, reduced
+
+    assert reduced(np.zeros((480, 640), np.uint8))[0].shape == (240, 320)
+    assert reduced(np.zeros((244, 324), np.uint8))[1] == 1.0 and FOE_MAX_WIDTH_PX < 640
+    wall = texture((H * 4, W * 4), seed=3, blob_px=16.0)
+    ttc: dict[int, list[float]] = {}
+    for k in (1, 2):
+        cfg = load_toml("course")
+        cfg.course.foe = "centre"  # a flat wall leaves the direction of travel undetermined
+        pipe = Pipeline(cfg)
+        w, h = W * k, H * k
+        src = cv2.resize(wall, (w * 2, h * 2), interpolation=cv2.INTER_AREA)
+        ttc[k] = []
+        for i in range(40):
+            t = i / FPS
+            s = 8.0 / (8.0 - t)
+            m = np.array([[s, 0, w / 2 - s * w], [0, s, h / 2 - s * h]], np.float32)
+            img = cv2.warpAffine(src, m, (w, h), flags=cv2.INTER_LINEAR)
+            for ob in pipe.process(img, t).obstacles:
+                if ob.kind == "ahead":
+                    bx, by, bw, bh = ob.bbox_px
+                    assert abs(bx + bw / 2 - w / 2) <= 2 * k and bw == pytest.approx(w / 4, abs=2 * k)
+                    if ob.approaching:
+                        ttc[k].append(ob.ttc_s / (8.0 - t))
+    assert len(ttc[1]) > 20 and len(ttc[2]) > 20
+    assert abs(float(np.median(ttc[2])) - float(np.median(ttc[1]))) < 0.1
+    assert abs(float(np.median(ttc[2])) - 1.0) < 0.25

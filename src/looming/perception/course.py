@@ -91,7 +91,7 @@ FULL_SEARCH_S = 0.5
 #: the ground test of the window ahead runs when it reads a time to contact under this, s
 #: (beyond, it predicts no contact the decision acts on; the test costs two more matches).
 GROUND_CHECK_S = 10.0
-#: online FOE measured on the frames halved (Gaussian pyramid) while wider than this, px.
+#: the stage works on the frames halved (Gaussian pyramid) while wider than this, px.
 FOE_MAX_WIDTH_PX = 486
 #: ... one measurement at most this often, s, until the median stands (FOE_MIN_MEASURES) ...
 FOE_EVERY_S = 0.1
@@ -124,6 +124,18 @@ class CourseResult:
     foe_px: tuple[float, float]
     ahead: Obstacle | None
     obstacles: tuple[Obstacle, ...]
+
+
+def reduced(grey: np.ndarray) -> tuple[np.ndarray, float]:
+    """``grey`` halved (Gaussian pyramid) while wider than :data:`FOE_MAX_WIDTH_PX`, and the
+    factor: the stage measures the FOE and the window ahead on what a 243-486 px wide frame
+    shows, so its template sizes, search margins and thresholds in px mean the same at every
+    input size (at twice the bicycle set's size, full-size matching read the road's texture as
+    a 2 s contact), and it costs less."""
+    k = 1.0
+    while grey.shape[1] > FOE_MAX_WIDTH_PX:
+        grey, k = cv2.pyrDown(grey), k / 2.0
+    return grey, k
 
 
 def contains(box: tuple[int, int, int, int], point: tuple[float, float], margin_px: float) -> bool:
@@ -182,18 +194,20 @@ class Course(Stage[CourseResult]):
         grey, t = frame.grey, frame.t_s
         tracks = frame.get("tracking", TrackingResult)
         self.tracks.push(t, tracks.ids, tracks.points)
-        self._frames.append((t, grey))
+        small, k = reduced(grey)  # the stage's images: the same at every frame size
+        self._frames.append((t, small))
         while len(self._frames) > 2 and self._frames[1][0] <= t - self.cfg.baseline_s - 1e-9:
             self._frames.popleft()
         h, w = grey.shape[:2]
         base = self.tracks.baseline(t)
-        foe = self.foe_px = self.foe(grey, t)
+        foe_small = self.foe(small, t)
+        foe = self.foe_px = (foe_small[0] / k, foe_small[1] / k)
         margin = self.margin_px(w)
         obstacles = tuple(
             dataclasses.replace(ob, on_course=contains(ob.bbox_px, self._centre(ob, tracks, base, foe),
                                                        margin + self.footprint_px(ob, w)))
             for ob in frame.get("proximity", ProximityResult).obstacles)
-        ahead = self._ahead(grey, t, foe, tracks) if self.expansion else None
+        ahead = self._ahead(small, t, foe_small, tracks, k) if self.expansion else None
         return CourseResult(foe, ahead, obstacles + ((ahead,) if ahead is not None else ()))
 
     def off(self, frame: FrameState) -> CourseResult:
@@ -256,10 +270,7 @@ class Course(Stage[CourseResult]):
         base = self._baseline(t, FOE_BASELINE_S)
         if base is None:
             return None
-        prev = base[1]
-        shrink = 1.0
-        while grey.shape[1] > FOE_MAX_WIDTH_PX:  # the direction needs no more pixels (speed)
-            prev, grey, shrink = cv2.pyrDown(prev), cv2.pyrDown(grey), shrink / 2.0
+        prev, shrink = base[1], 1.0  # the frames are reduced already (reduced())
         then = cv2.goodFeaturesToTrack(prev, FOE_MAX_TRACKS, 0.01, 8)
         if then is None or len(then) < FOE_MIN_TRACKS:
             return None
@@ -401,7 +412,9 @@ class Course(Stage[CourseResult]):
         return scale
 
     def _ahead(self, grey: np.ndarray, t: float, foe: tuple[float, float],
-               tracks: TrackingResult) -> Obstacle | None:
+               tracks: TrackingResult, k: float = 1.0) -> Obstacle | None:
+        """The window ahead in the reduced frame ``grey`` (``k`` times the input's size), as an
+        obstacle in the input's pixels."""
         base = self._baseline(t)
         if base is None:
             return None
@@ -414,6 +427,7 @@ class Course(Stage[CourseResult]):
         y0 = int(round(min(max(0.0, foe[1] - bh / 2.0), h - bh)))
         box = (x0, y0, bw, bh)
         sx, sy = self._shift(tb, tracks)
+        sx, sy = sx * k, sy * k  # the tracks are in the input's pixels
         centre = (x0 + bw / 2.0, y0 + bh / 2.0)
         self._t, self._box_y = t, y0
         if self._started_at is None:
@@ -433,6 +447,8 @@ class Course(Stage[CourseResult]):
             scale = self._off_ground(prev, grey, box, (sx, sy), scale)
         approaching = score >= self.cfg.min_score and scale > 1.0 + 1e-3
         ttc = dt / (scale - 1.0) if approaching else math.inf
-        return Obstacle(bbox_px=box, centre_px=centre, n_points=0, scale=scale, score=score,
-                        approaching=approaching, ttc_s=ttc, on_course=True, kind="ahead")
+        box_in = (int(round(x0 / k)), int(round(y0 / k)), int(round(bw / k)), int(round(bh / k)))
+        return Obstacle(bbox_px=box_in, centre_px=(centre[0] / k, centre[1] / k), n_points=0,
+                        scale=scale, score=score, approaching=approaching, ttc_s=ttc,
+                        on_course=True, kind="ahead")
 
