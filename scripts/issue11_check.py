@@ -2,7 +2,7 @@
 command").
 
     .venv/bin/python scripts/issue11_check.py [--set stage.key=value ...] [--config FILE]
-        [--fps 10] [--out issue11-out] [--bench] [--closed-loop]
+        [--fps 10] [--out out/issue11] [--bench] [--closed-loop]
 
 1. ``looming eval collision`` pooled over dronet-zurich-bicycle and pulp-himax-collision at
    ``--fps`` (10): the per-sequence pilot table, then the goals: an alarm before every approach,
@@ -199,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clear-s", type=float, default=3.0, help="clear window, s (3)")
     p.add_argument("--gap", choices=("carry", "reset"), default="carry",
                    help="state at a gap in the frame numbers (carry)")
-    p.add_argument("--out", default="issue11-out", help="report folder (issue11-out)")
+    p.add_argument("--out", default="out/issue11", help="report folder (out/issue11)")
     p.add_argument("--compare", metavar="COLLISION.json", default=None,
                    help="before -> after against this earlier collision.json (default: "
                    "scripts/issue11_baseline.json, main 0d4633e, when the settings match)")
