@@ -3,8 +3,11 @@
 Colours follow the thesis: the previous position of a tracked point red, the current green, the
 flow between them blue (Fig. 4.6); near points red-filled and far points blue-filled (Fig. 4.8);
 approaching obstacles in red with their time to contact, other obstacles in yellow (Fig. 4.9).
-The mask outline is drawn in cyan, sector boundaries and threats at the top, the command at the
-bottom.
+With the course stage, an obstacle off the collision course is drawn thin and grey ("pass":
+the vehicle will pass it, it carries no threat), and the window ahead in magenta with a cross
+where the vehicle is heading (the FOE) and its time to contact ("clear" when it does not
+grow). The mask outline is drawn in cyan, sector boundaries and threats at the top, the command
+at the bottom.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ BLUE = (255, 80, 0)
 CYAN = (255, 255, 0)
 YELLOW = (0, 220, 255)
 WHITE = (255, 255, 255)
+GREY = (160, 160, 160)
+MAGENTA = (255, 0, 255)
 BLACK = (0, 0, 0)
 
 _ARROWS = {Command.FORWARD: "^ FORWARD", Command.LEFT: "< LEFT", Command.RIGHT: "RIGHT >",
@@ -61,7 +66,22 @@ def draw(image: np.ndarray, result: FrameResult, centre_width: float = 0.4) -> n
 
     for ob in result.obstacles:
         x, y, bw, bh = ob.bbox_px
-        colour = RED if ob.approaching else (YELLOW if ob.near else (160, 160, 160))
+        if ob.kind == "ahead":
+            thick = 2 if ob.threat >= 0.5 else 1
+            cv2.rectangle(out, (x, y), (x + bw, y + bh), MAGENTA, thick)
+            cx, cy = int(round(ob.centre_px[0])), int(round(ob.centre_px[1]))
+            arm = max(4, int(6 * s))
+            cv2.line(out, (cx - arm, cy), (cx + arm, cy), MAGENTA, 1, cv2.LINE_AA)
+            cv2.line(out, (cx, cy - arm), (cx, cy + arm), MAGENTA, 1, cv2.LINE_AA)
+            label = (f"ahead ttc {ob.ttc_s:.1f}s" if ob.approaching and math.isfinite(ob.ttc_s)
+                     else "ahead clear")
+            _text(out, label, (x, min(h - 4, y + bh + int(14 * s))), 0.45 * s, MAGENTA)
+            continue
+        if not ob.on_course:  # passed by: no threat
+            cv2.rectangle(out, (x, y), (x + bw, y + bh), GREY, 1)
+            _text(out, "pass", (x, max(12, y - 4)), 0.4 * s, GREY)
+            continue
+        colour = RED if ob.approaching else (YELLOW if ob.near else GREY)
         thick = 2 if ob.threat >= 0.5 else 1
         cv2.rectangle(out, (x, y), (x + bw, y + bh), colour, thick)
         label = f"{ob.threat:.2f}"
