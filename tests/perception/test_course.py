@@ -262,6 +262,8 @@ def test_the_stage_reads_a_frame_twice_as_large_the_same_way():
                     assert abs(bx + bw / 2 - w / 2) <= 2 * k and bw == pytest.approx(w / 4, abs=2 * k)
                     if ob.approaching:
                         ttc[k].append(ob.ttc_s / (8.0 - t))
+        # what the stage measures on: the same 320 x 240 at both sizes
+        assert pipe.stage("course")._frames[-1][1].shape == (H, W)
     assert len(ttc[1]) > 20 and len(ttc[2]) > 20
     assert abs(float(np.median(ttc[2])) - float(np.median(ttc[1]))) < 0.1
     assert abs(float(np.median(ttc[2])) - 1.0) < 0.25

@@ -53,9 +53,9 @@ from looming.types import Obstacle
 if TYPE_CHECKING:
     from looming.config import Config
 
-#: the first half of an FOE measurement: (t, then frame, now frame, shrink, corners then,
+#: the first half of an FOE measurement: (t, then frame, now frame, corners then,
 #: corners now, tracked forward).
-_FoePending = tuple[float, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]
+_FoePending = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 #: scales tried for the window ahead: 1.0 to SCALE_MAX in steps of SCALE_STEP. At a baseline of
@@ -270,7 +270,7 @@ class Course(Stage[CourseResult]):
         base = self._baseline(t, FOE_BASELINE_S)
         if base is None:
             return None
-        prev, shrink = base[1], 1.0  # the frames are reduced already (reduced())
+        prev = base[1]  # the stage's frames are reduced already (reduced())
         then = cv2.goodFeaturesToTrack(prev, FOE_MAX_TRACKS, 0.01, 8)
         if then is None or len(then) < FOE_MIN_TRACKS:
             return None
@@ -280,13 +280,13 @@ class Course(Stage[CourseResult]):
         if (not tracked.any()
                 or float(np.median(np.linalg.norm((now - then)[tracked, 0], axis=1))) < 0.5):
             return "still"
-        return (t, prev, grey, shrink, then, now, tracked)
+        return (t, prev, grey, then, now, tracked)
 
     def _foe_finish(self, begun: _FoePending) -> tuple[float, float] | None:
         """The second half: the corners tracked back (forward-backward check), the essential
         matrix of the two views (RANSAC), its translation as a point of the image, px, or
         ``None`` when no one forward motion explains most of the corners."""
-        _, prev, grey, shrink, then, now, tracked = begun
+        _, prev, grey, then, now, tracked = begun
         back, status_b, _ = cv2.calcOpticalFlowPyrLK(grey, prev, now, None, winSize=(15, 15),
                                                      maxLevel=3)
         ok = (tracked & (status_b[:, 0] == 1)
@@ -311,7 +311,7 @@ class Course(Stage[CourseResult]):
         p = k @ (d / d[2])
         if not (0 <= p[0] < w and 0 <= p[1] < h):
             return None
-        return float(p[0]) / shrink, float(p[1]) / shrink
+        return float(p[0]), float(p[1])
 
     def _centre(self, ob: Obstacle, tracks: TrackingResult,
                 base: tuple[float, np.ndarray, np.ndarray] | None,
