@@ -18,7 +18,11 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   measured extent (and ``max_detour_m``), not by how long the threat lingers;
 * **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
   ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
-  the other way) until what blocked the view has left it, and flies on along the new heading;
+  the other way) until what blocked the view has left it, and flies on along the new heading,
+  slowly at first (:data:`EXIT_FRACTION`, :data:`EXIT_S`: a turn on the spot measures nothing
+  ahead). Turned more than :data:`TURNED_DEG` from the course, an avoidance toward the course's
+  side is a turn back to the course's heading, not a sideways move toward what the turn looked
+  away from;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
@@ -44,6 +48,16 @@ MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
 #: a slide back to the course begins only after the side it goes to has looked free this long
 #: (a threat there that flickers off for a frame is still there), s
 RETURN_CLEAR_S = 1.0
+#: turned this far from the course's heading, a sideways move toward the course's side goes
+#: forward along the course by sin(angle) per metre, toward what the turn looked away from (out
+#: of view then): the vehicle turns back to the course's heading to look there instead, deg
+TURNED_DEG = 20.0
+#: after a hover and turn, nothing along the new heading has been measured (the stages measure
+#: expansion, and a vehicle turning on the spot has none; the space stage needs its baseline and
+#: a steady velocity first): it flies this fraction of the cruise speed for EXIT_S, so that what
+#: it meets there is seen while it can still stop, and flies on at the cruise speed after
+EXIT_FRACTION = 0.5
+EXIT_S = 2.0
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
@@ -134,6 +148,8 @@ class GapController(Controller):
         self._passed_side: Command | None = None
         self._passed_until_x = -math.inf
         self._forbid = 0.0  # the sign of the moves gap_shift leaves out (0: none)
+        self._scan_back = False  # this scan turns back to the course's heading
+        self._slow_until = -math.inf  # fly slowly until then: the new heading is unmeasured
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -256,6 +272,12 @@ class GapController(Controller):
         if cmd is Command.STOP or (before is Command.FORWARD and self._no_gap
                                    and cmd in (Command.LEFT, Command.RIGHT)):
             return self._stop(t_s, obstacles)
+        if (before is Command.FORWARD and cmd in (Command.LEFT, Command.RIGHT)
+                and abs(self.yaw_rad) > math.radians(TURNED_DEG)
+                and (1.0 if cmd is Command.LEFT else -1.0) * self.yaw_rad < 0):
+            # turned away from the course, a move toward its side goes toward what the turn
+            # looked away from, beside the vehicle and out of view: turn back and look first
+            return self._stop(t_s, obstacles, back=True)
         if cmd in (Command.LEFT, Command.RIGHT):
             side = 1.0 if cmd is Command.LEFT else -1.0
             if before is cmd and threat.centre >= c.on_threshold:
@@ -318,7 +340,8 @@ class GapController(Controller):
                 vy *= math.cos(self.yaw_rad)
         else:
             self._returning = False
-        return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
+        vx = c.cruise_mps * (EXIT_FRACTION if t_s < self._slow_until else 1.0)
+        return self._out(Command.FORWARD, Velocity(vx, vy, 0.0, yaw_rate))
 
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
         """Whether something stands in the way of the slide back: a column between straight
@@ -339,8 +362,10 @@ class GapController(Controller):
         band = (mid * toward >= 0.0) & (mid * toward <= reach)
         return bool((col[band] >= c.off_threshold).any())
 
-    def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = ()) -> ControlOutput:
+    def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = (), back: bool = False
+              ) -> ControlOutput:
         self.state = Command.STOP
+        self._scan_back = back
         self._stop_since, self._yaw_at_stop = t_s, self.yaw_rad
         self._stop_distance_m = self._distance_m(obstacles)
         self._scan_dir, self._scanned = 0.0, 0
@@ -357,6 +382,9 @@ class GapController(Controller):
         # what blocked the whole view must leave it, with the footprint beside it
         need = min(math.radians(c.scan_max_deg), math.radians(c.hfov_deg) / 2.0
                    + math.atan(c.footprint_m / self._stop_distance_m))
+        if self._scan_back and self._scanned <= 1:
+            # turning back toward the course's heading: that is where it wants to look
+            need = min(need, abs(self._yaw_at_stop))
         if self._scan_dir != 0.0 and turned >= need and threat.centre < c.off_threshold:
             # what blocked the way is at the view's edge now, and the centre is clear: fly on
             # along the new heading (the camera looks where it goes)
@@ -364,7 +392,8 @@ class GapController(Controller):
             self._clear_since = None
             self._target_y = None
             self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
-            return self._out(Command.FORWARD, Velocity(c.cruise_mps))
+            self._slow_until = t_s + EXIT_S
+            return self._out(Command.FORWARD, Velocity(EXIT_FRACTION * c.cruise_mps))
         limit = math.radians(c.scan_max_deg)
         if self._scan_dir == 0.0:
             self._scan_dir = 1.0 if self.y_m <= 0 else -1.0  # toward the course first
@@ -373,6 +402,8 @@ class GapController(Controller):
             if self._passed_side is not None and self.x_m < self._passed_until_x:
                 # what the last avoidance passed is beside: turn away from it first
                 self._scan_dir = 1.0 if self._passed_side is Command.LEFT else -1.0
+            if self._scan_back:
+                self._scan_dir = -1.0 if self.yaw_rad > 0 else 1.0  # back to the course heading
             if self.yaw_rad * self._scan_dir >= limit:
                 self._scan_dir = -self._scan_dir  # already turned that far: the other way
             self._scanned = 1
