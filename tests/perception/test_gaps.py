@@ -252,13 +252,16 @@ def test_turned_away_from_the_course_a_move_toward_its_side_is_a_turn_back() -> 
     go = next(o for o in outs if o.command is Command.FORWARD)
     assert go.velocity.vy_mps == 0.0
     assert abs(c.yaw_rad) < math.radians(5.0)  # it stops turning at the course's heading
-    # a move away from the course's side, or with the heading near the course's, is sideways
-    for yaw_deg, obstacle in ((59.0, [_ob(220, 480, 1.0, ttc_s=2.0)]),
-                              (10.0, ahead)):
-        d = GapController(cfg)
-        d.yaw_rad = math.radians(yaw_deg)
-        out = d.decide(sector_threat(obstacle, W, cfg), obstacle, W, 0.0)
-        assert out.command in (Command.LEFT, Command.RIGHT) and out.velocity.vy_mps != 0.0
+    # a move away from the course's side would go back along the course: a turn back too;
+    # with the heading near the course's, the move is sideways
+    away = [_ob(220, 480, 1.0, ttc_s=2.0)]  # the gap on the left is the cheaper
+    d = GapController(cfg)
+    d.yaw_rad = math.radians(59.0)
+    assert d.decide(sector_threat(away, W, cfg), away, W, 0.0).command is Command.STOP
+    near = GapController(cfg)
+    near.yaw_rad = math.radians(10.0)
+    out = near.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0)
+    assert out.command is Command.RIGHT and out.velocity.vy_mps < 0.0
 
 
 def test_after_a_turn_it_flies_slowly_until_the_new_heading_is_measured() -> None:

@@ -20,9 +20,9 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
   the other way) until what blocked the view has left it, and flies on along the new heading,
   slowly at first (:data:`EXIT_FRACTION`, :data:`EXIT_S`: a turn on the spot measures nothing
-  ahead). Turned more than :data:`TURNED_DEG` from the course, an avoidance toward the course's
-  side is a turn back to the course's heading, not a sideways move toward what the turn looked
-  away from;
+  ahead). Turned more than :data:`TURNED_DEG` from the course, an avoidance is a turn back to
+  the course's heading, not a sideways move (that would go along the course: forward, toward
+  what the turn looked away from, or back);
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
@@ -48,9 +48,9 @@ MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
 #: a slide back to the course begins only after the side it goes to has looked free this long
 #: (a threat there that flickers off for a frame is still there), s
 RETURN_CLEAR_S = 1.0
-#: turned this far from the course's heading, a sideways move toward the course's side goes
-#: forward along the course by sin(angle) per metre, toward what the turn looked away from (out
-#: of view then): the vehicle turns back to the course's heading to look there instead, deg
+#: turned this far from the course's heading, a sideways move goes along the course by
+#: sin(angle) per metre: forward, toward what the turn looked away from (out of view then), or
+#: back: an avoidance turns back to the course's heading to look there instead, deg
 TURNED_DEG = 20.0
 #: after a hover and turn, nothing along the new heading has been measured (the stages measure
 #: expansion, and a vehicle turning on the spot has none; the space stage needs its baseline and
@@ -269,14 +269,15 @@ class GapController(Controller):
             cmd = before
             self.state = before
             out = ControlOutput(before, self._velocity(before))
+        turned = abs(self.yaw_rad) > math.radians(TURNED_DEG)
         if cmd is Command.STOP or (before is Command.FORWARD and self._no_gap
                                    and cmd in (Command.LEFT, Command.RIGHT)):
-            return self._stop(t_s, obstacles)
-        if (before is Command.FORWARD and cmd in (Command.LEFT, Command.RIGHT)
-                and abs(self.yaw_rad) > math.radians(TURNED_DEG)
-                and (1.0 if cmd is Command.LEFT else -1.0) * self.yaw_rad < 0):
-            # turned away from the course, a move toward its side goes toward what the turn
-            # looked away from, beside the vehicle and out of view: turn back and look first
+            return self._stop(t_s, obstacles, back=turned)
+        if before is Command.FORWARD and cmd in (Command.LEFT, Command.RIGHT) and turned:
+            # turned away from the course, a sideways move is no longer one: toward the
+            # course's side it goes forward along the course, toward what the turn looked away
+            # from (beside the vehicle, out of view), and away from it it goes back along the
+            # course: turn back toward the course's heading and look first
             return self._stop(t_s, obstacles, back=True)
         if cmd in (Command.LEFT, Command.RIGHT):
             side = 1.0 if cmd is Command.LEFT else -1.0
