@@ -280,3 +280,26 @@ def test_after_a_turn_it_flies_slowly_until_the_new_heading_is_measured() -> Non
     fast = [o.velocity.vx_mps for t, o in outs[go:] if t > t_go + EXIT_S + 0.1]
     assert slow and all(v == pytest.approx(EXIT_FRACTION) for v in slow)
     assert fast and all(v == pytest.approx(1.0) for v in fast)
+
+
+def test_what_was_seen_beside_the_way_stays_there_out_of_view() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
+    c = GapController(cfg)
+    # flying straight, a parked car at the right edge of the view, 2 s ahead, 1.5 m to the right
+    car = [_cell(560, 640, 100, 2.0)]
+    _fly(c, car, 0.0, 0.5)
+    _fly(c, [], 0.5, 2.5)  # on, past the view's reach: the car is beside now
+    assert c.state is Command.FORWARD and c._seen
+    # an obstacle ahead whose cheaper gap is on the right, a move of about 1.2 m: that way is
+    # the car, out of view; it goes left
+    ahead = [_ob(200, 400, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(ahead, W, cfg), ahead, W, 2.5).command is Command.LEFT
+    fresh = GapController(cfg)
+    fresh.x_m = c.x_m
+    assert fresh.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0).command is Command.RIGHT
+    # what the vehicle flies through was not there: a false cell ahead on the line is forgotten
+    d = GapController(cfg)
+    _fly(d, [_cell(300, 340, 100, 1.0)], 0.0, 0.3)
+    assert d._seen
+    _fly(d, [], 0.3, 2.0)
+    assert not d._seen
