@@ -27,7 +27,7 @@ from looming.config import (
 )
 from looming.errors import ConfigError
 
-STAGES = ["foreground", "features", "clustering", "tracking", "depth", "proximity", "decision",
+STAGES = ["image", "foreground", "features", "clustering", "tracking", "depth", "proximity", "decision",
           "course", "space", "risk", "safety"]
 ADAPTERS = ["tello", "mavlink", "ardrone", "ros2", "ros1"]
 

@@ -33,6 +33,20 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 
+#: the smallest working width ``image.width_px`` may ask for, px.
+MIN_WORK_WIDTH_PX = 64
+
+
+@dataclass
+class ImageConfig:
+    """The frames the pipeline works on (perception/pipeline.py)."""
+
+    width_px: int = param(
+        320, "frames are resized to this width, aspect kept, so sizes in px mean the same at "
+        "every resolution (0 = as given)", unit="px", lo=0, hi=4096,
+    )
+
+
 @dataclass
 class ForegroundConfig:
     """Background/foreground classification and contour filtering (thesis 4.1, Algorithm 1)."""
@@ -408,6 +422,7 @@ class Config:
     ``mavlink``, ...) is registered beside its adapter (:func:`add_sections`) and read the same way
     (``cfg.tello``)."""
 
+    image: ImageConfig = field(default_factory=ImageConfig)
     foreground: ForegroundConfig = field(default_factory=ForegroundConfig)
     features: FeaturesConfig = field(default_factory=FeaturesConfig)
     clustering: ClusteringConfig = field(default_factory=ClusteringConfig)
@@ -451,6 +466,9 @@ class Config:
             for f in dataclasses.fields(section):
                 _check_value(f"{section_name}.{f.name}", getattr(section, f.name),
                              hints[f.name], f)
+        if 0 < self.image.width_px < MIN_WORK_WIDTH_PX:
+            raise ConfigError(f"image.width_px must be 0 (the frames as given) or at least "
+                              f"{MIN_WORK_WIDTH_PX}, got {self.image.width_px}")
         p = self.proximity
         if p.scale_max < p.scale_min:
             raise ConfigError("proximity.scale_max must be at least proximity.scale_min")

@@ -51,6 +51,16 @@ def test_avoids_away_from_the_obstacle_and_holds_direction_then_returns():
     assert c.decide(Threat(), [], 300, 1.25).command is Command.FORWARD
 
 
+@pytest.mark.parametrize("dx", [-1e-9, 0.0, 1e-9, -2.5, 2.5])
+def test_a_threat_centred_in_the_frame_leaves_the_side_to_the_sectors(dx):
+    # two obstacles whose centre of mass is the middle to rounding (as one time base against
+    # another gives it): the freer sector decides, not the last digit
+    obs = [_ob(100 + dx, 20, 0.6), _ob(180 + dx, 20, 0.6)]  # centres 110 and 190: mean 150
+    for left, right, side in ((0.1, 0.2, Command.LEFT), (0.2, 0.1, Command.RIGHT)):
+        c = Controller(DecisionConfig())
+        assert c.decide(Threat(left, 0.9, right), obs, 300, 0.0).command is side
+
+
 def test_switches_side_only_when_the_target_side_is_blocked_and_the_other_free():
     c = Controller(DecisionConfig())
     c.decide(Threat(0.0, 0.9, 0.0), [_ob(160, 30, 0.9)], 300, 0.0)

@@ -100,3 +100,57 @@ def test_frame_record_has_the_documented_fields():
     ob = rec["obstacles"][0]
     for key in ("bbox", "centre", "scale", "ttc_s", "near", "n_points"):
         assert key in ob
+
+
+def test_a_wide_frame_is_worked_on_at_the_working_width_and_its_results_given_in_its_pixels():
+    # the same approach at 640x480 (worked on at image.width_px, 320) and shrunk to 320x240 by
+    # hand (worked on as it is): the same decisions, every position twice as large
+    import cv2
+
+    scene = ApproachScene(width=640, height=480, focal_px=400.0, centre_x=0.5, z0_m=5.0)
+    frames = list(scene.frames())
+    wide, small = Pipeline(), Pipeline()
+    for img, t in frames:
+        a = wide.process(img, t)
+        b = small.process(cv2.resize(img, (320, 240), interpolation=cv2.INTER_AREA), t)
+        assert a.command is b.command and a.threat == b.threat
+        assert a.mask.shape == (480, 640)
+        np.testing.assert_allclose(a.points, 2 * b.points)
+        np.testing.assert_allclose(a.features, 2 * b.features)
+        assert [o.bbox_px for o in a.obstacles] == [tuple(2 * v for v in o.bbox_px)
+                                                    for o in b.obstacles]
+    assert a.command in (Command.LEFT, Command.RIGHT)
+    assert wide._last.grey.shape == (240, 320)
+
+
+def test_the_full_frame_is_worked_on_when_asked():
+    cfg = Config()
+    cfg.image.width_px = 0
+    scene = ApproachScene(width=640, height=480, focal_px=400.0, n_frames=6)
+    pipe = Pipeline(cfg)
+    for img, t in scene.frames():
+        r = pipe.process(img, t)
+    assert r.mask.shape == (480, 640)
+    assert pipe._last.grey.shape == (480, 640)  # what the stages saw
+
+
+def test_a_frame_of_another_aspect_comes_back_in_its_own_pixels():
+    # 324x244 (the DroNet and PULP frames) is worked on at 320x241: boxes and points map back
+    scene = ApproachScene(width=324, height=244, focal_px=200.0, centre_x=0.5, z0_m=5.0)
+    pipe = Pipeline()
+    for img, t in scene.frames():
+        r = pipe.process(img, t)
+    assert pipe._last.grey.shape == (241, 320)
+    assert r.mask.shape == (244, 324)
+    assert r.points[:, 0].max() < 324 and r.points[:, 1].max() < 244
+    ahead = [o for o in r.obstacles if o.kind == "ahead"]
+    assert ahead and abs(ahead[0].centre_px[0] - 162) < 3 and abs(ahead[0].centre_px[1] - 122) < 3
+
+
+def test_a_working_width_too_small_to_hold_the_pipeline_is_refused():
+    from looming.errors import ConfigError
+
+    cfg = Config()
+    cfg.image.width_px = 40
+    with pytest.raises(ConfigError, match="image.width_px must be 0"):
+        cfg.validate()

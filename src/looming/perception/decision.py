@@ -119,6 +119,11 @@ def make_controller(cfg: DecisionConfig) -> Decider:
     raise ValueError(f"unknown decision.strategy '{cfg.strategy}': choose sectors or gaps")
 
 
+#: a threat whose centre of mass lies within this fraction of the frame's width of its middle
+#: gives no side: the freer sector decides (left on a tie).
+TIE_FRACTION = 0.01
+
+
 class Controller:
     """Hysteresis state machine from sector threats to a command and a velocity (strategy
     ``sectors``: the thesis's left / centre / right, sideways commands)."""
@@ -154,7 +159,10 @@ class Controller:
         total = sum(o.threat for o in obstacles)
         if total > 0:
             x_mean = sum(o.threat * o.centre_px[0] for o in obstacles) / total
-            return Command.RIGHT if x_mean < width_px / 2.0 else Command.LEFT
+            # a threat centred within TIE_FRACTION of the middle is a tie (else rounding in
+            # the last digit, as of a time base, picks the side)
+            if abs(x_mean - width_px / 2.0) > TIE_FRACTION * width_px:
+                return Command.RIGHT if x_mean < width_px / 2.0 else Command.LEFT
         return Command.LEFT if threat.left <= threat.right else Command.RIGHT
 
     def _remembered(self, side: Command, t_s: float) -> Command:

@@ -18,6 +18,7 @@ its ``off`` result.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from looming.perception.foreground import Foreground, ForegroundResult
 from looming.perception.proximity import Proximity
 from looming.perception.space import Space
 from looming.perception.tracking import Tracking, TrackingResult
-from looming.types import FrameResult
+from looming.types import Cluster, FrameResult
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +60,43 @@ def to_grey(image: np.ndarray) -> np.ndarray:
     if image.ndim == 3 and image.shape[2] == 3:
         return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     raise ValueError(f"unsupported image shape {image.shape}")
+
+
+def working(grey: np.ndarray, width_px: int) -> tuple[np.ndarray, tuple[float, float]]:
+    """``grey`` resized to ``width_px`` wide, its aspect kept (area-averaged when it shrinks,
+    bilinear when it grows; 0 or its own width: as it is), and the factors ``(fx, fy)`` from
+    the result's pixels to the input's."""
+    h, w = grey.shape[:2]
+    if width_px <= 0 or w == width_px:
+        return grey, (1.0, 1.0)
+    height = max(1, int(round(h * width_px / w)))
+    small = cv2.resize(grey, (width_px, height),
+                       interpolation=cv2.INTER_AREA if w > width_px else cv2.INTER_LINEAR)
+    return small, (w / width_px, h / height)
+
+
+def scaled(result: FrameResult, factors: tuple[float, float], shape: tuple[int, int]) -> FrameResult:
+    """``result`` of a frame worked on resized (:func:`working`), in the pixels of the input of
+    ``shape`` (H, W): points, boxes and the mask (nearest neighbour)."""
+    fx, fy = factors
+    if fx == 1.0 and fy == 1.0:
+        return result
+    f = np.array([fx, fy], np.float32)
+
+    def box(b: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+        return (int(round(b[0] * fx)), int(round(b[1] * fy)), max(1, int(round(b[2] * fx))),
+                max(1, int(round(b[3] * fy))))
+
+    mask = result.mask
+    if mask is not None:
+        mask = cv2.resize(mask, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST)
+    return dataclasses.replace(
+        result, mask=mask, points=result.points * f, prev_points=result.prev_points * f,
+        features=result.features * f,
+        clusters=tuple(Cluster(c.members * f, c.indices) for c in result.clusters),
+        obstacles=tuple(dataclasses.replace(ob, bbox_px=box(ob.bbox_px),
+                                            centre_px=(ob.centre_px[0] * fx, ob.centre_px[1] * fy))
+                        for ob in result.obstacles))
 
 
 @dataclass(frozen=True)
@@ -142,10 +180,11 @@ class Pipeline:
         """Run every stage on one frame (BGR or grey, ``uint8``) taken at ``t_s`` seconds."""
         timings: dict[str, float] = {}
         t_start = time.perf_counter()
-        grey = to_grey(image)
+        full = to_grey(image)
+        grey, factors = working(full, self.config.image.width_px)
         index = self._count if frame is None else frame
         self._count += 1
-        reset = self._reset_for(grey, t_s)
+        reset = self._reset_for(full, t_s)
         last = self._last
         state = FrameState(grey, t_s, (t_s - last.t_s) if last is not None else 0.0, last)
         t0 = time.perf_counter()
@@ -155,13 +194,12 @@ class Pipeline:
             t1 = time.perf_counter()
             timings[slot.name] = (t1 - t0) * 1e3
             t0 = t1
-        timings["total"] = (t0 - t_start) * 1e3
         state.previous = None  # keep one frame back, not the whole run
         self._last = state
 
         tracks = state.get("tracking", TrackingResult)
         decision = state.get("decision", DecisionResult)
-        return FrameResult(
+        result = scaled(FrameResult(
             frame=index, t_s=t_s, mask=state.get("foreground", ForegroundResult).mask,
             points=tracks.points, prev_points=tracks.prev_points,
             near=state.get("depth", DepthResult).near,
@@ -169,4 +207,6 @@ class Pipeline:
             clusters=state.get("clustering", ClusteringResult).clusters,
             obstacles=decision.obstacles, threat=decision.threat, control=decision.control,
             timings_ms=timings, reset=reset,
-        )
+        ), factors, full.shape[:2])
+        timings["total"] = (time.perf_counter() - t_start) * 1e3  # the mapping back included
+        return result
