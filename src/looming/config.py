@@ -45,6 +45,10 @@ class ImageConfig:
         320, "frames are resized to this width, aspect kept, so sizes in px mean the same at "
         "every resolution (0 = as given)", unit="px", lo=0, hi=4096,
     )
+    gain_max: float = param(
+        4.0, "an under-exposed frame is brightened to a 99th percentile of 200 grey levels, by "
+        "at most this (1 = off)", unit="x", lo=1.0, hi=16.0,
+    )
 
 
 @dataclass

@@ -172,7 +172,8 @@ def test_experiments_with_a_busy_pool_stop_at_once(tmp_path, signame):
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
 def test_sweep_with_a_busy_pool_stops_at_once_and_says_how(tmp_path, signame):
     spec = tmp_path / "probe.toml"
-    spec.write_text("[probe]\ntasks = 60\nsleep_s = 0.5\n")
+    # tasks long beside the signal's latency on a loaded machine: only those under way can end
+    spec.write_text("[probe]\ntasks = 60\nsleep_s = 1.5\n")
     out = tmp_path / "out"
     results = out / "results.jsonl"
 

@@ -154,3 +154,41 @@ def test_a_working_width_too_small_to_hold_the_pipeline_is_refused():
     cfg.image.width_px = 40
     with pytest.raises(ConfigError, match="image.width_px must be 0"):
         cfg.validate()
+
+
+def test_an_under_exposed_frame_asks_for_a_gain_and_a_usual_one_for_none():
+    from looming.perception.pipeline import GAIN_TARGET, brightened, exposure_gain
+
+    rng = np.random.default_rng(3)
+    usual = rng.integers(0, 256, (120, 160), dtype=np.uint8)
+    assert exposure_gain(usual, 4.0) == 1.0 and brightened(usual, 1.0) is usual
+    dark = (usual * 0.3).astype(np.uint8)  # p99 about 76
+    lit = brightened(dark, exposure_gain(dark, 4.0))
+    assert abs(np.percentile(lit[::4, ::4], 99) - GAIN_TARGET) < 4
+    assert exposure_gain(dark, 1.0) == 1.0  # off
+    assert exposure_gain((usual * 0.1).astype(np.uint8), 4.0) == 4.0  # at most gain_max
+
+
+def test_the_gain_holds_while_the_exposure_stays_within_its_band():
+    # p99 drifting 170-200 asks for gains 1.0-1.18: within GAIN_BAND of 1, so none is applied
+    # (a gain that followed each frame would flicker the foreground); a frame at 40 % gets one
+    from looming.perception.pipeline import GAIN_BAND
+
+    rng = np.random.default_rng(4)
+    base = rng.integers(0, 256, (240, 320), dtype=np.uint8)  # the working size: not resized
+    pipe = Pipeline()
+    for k, scale in enumerate((0.67, 0.7, 0.75, 0.78, 0.72)):
+        pipe.process((base * scale).astype(np.uint8), 0.1 * k)
+        assert pipe._gain == 1.0
+    pipe.process((base * 0.3).astype(np.uint8), 0.6)
+    assert pipe._gain > GAIN_BAND
+    pipe.reset()
+    assert pipe._gain == 1.0
+
+
+def test_an_approach_filmed_under_exposed_is_avoided():
+    scene = ApproachScene(centre_x=0.5, z0_m=5.0)
+    pipe = Pipeline()
+    for img, t in scene.frames():
+        r = pipe.process((img * 0.35).astype(np.uint8), t)
+    assert r.command in (Command.LEFT, Command.RIGHT)

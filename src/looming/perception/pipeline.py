@@ -75,6 +75,28 @@ def working(grey: np.ndarray, width_px: int) -> tuple[np.ndarray, tuple[float, f
     return small, (w / width_px, h / height)
 
 
+#: a frame whose 99th percentile grey level lies under this is brightened (``image.gain_max``).
+GAIN_TARGET = 200.0
+#: the gain applied changes only when the one a frame asks for differs from it by more than
+#: this factor (a gain that followed every frame would flicker the foreground model).
+GAIN_BAND = 1.25
+
+
+def exposure_gain(grey: np.ndarray, gain_max: float) -> float:
+    """The digital gain ``grey`` asks for: ``GAIN_TARGET / p99`` (its 99th percentile grey
+    level, on every 4th pixel of every 4th row), between 1 and ``gain_max``; 1 for a frame
+    exposed as usual."""
+    if gain_max <= 1.0:
+        return 1.0
+    p99 = float(np.percentile(grey[::4, ::4], 99))
+    return float(min(gain_max, max(1.0, GAIN_TARGET / max(p99, 1.0))))
+
+
+def brightened(grey: np.ndarray, gain: float) -> np.ndarray:
+    """``grey`` times ``gain`` (saturating), or ``grey`` itself at a gain of 1."""
+    return grey if gain <= 1.0 else cv2.convertScaleAbs(grey, alpha=gain)
+
+
 def scaled(result: FrameResult, factors: tuple[float, float], shape: tuple[int, int]) -> FrameResult:
     """``result`` of a frame worked on resized (:func:`working`), in the pixels of the input of
     ``shape`` (H, W): points, boxes and the mask (nearest neighbour)."""
@@ -138,6 +160,7 @@ class Pipeline:
         self._last: FrameState | None = None
         self._shape: tuple[int, ...] | None = None
         self._count = 0
+        self._gain = 1.0  # the digital gain applied (image.gain_max)
 
     def stage(self, name: str) -> Stage:
         """The stage called ``name``."""
@@ -152,6 +175,7 @@ class Pipeline:
             slot.stage.reset()
         self._last = None
         self._shape = None
+        self._gain = 1.0
 
     def _reset_for(self, grey: np.ndarray, t_s: float) -> bool:
         shape = grey.shape[:2]
@@ -185,6 +209,10 @@ class Pipeline:
         index = self._count if frame is None else frame
         self._count += 1
         reset = self._reset_for(full, t_s)
+        asked = exposure_gain(grey, self.config.image.gain_max)
+        if not 1.0 / GAIN_BAND <= asked / self._gain <= GAIN_BAND:
+            self._gain = asked
+        grey = brightened(grey, self._gain)
         last = self._last
         state = FrameState(grey, t_s, (t_s - last.t_s) if last is not None else 0.0, last)
         t0 = time.perf_counter()
