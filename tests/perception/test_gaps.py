@@ -8,14 +8,7 @@ import pytest
 
 from looming.config import Config, DecisionConfig, build
 from looming.perception.decision import Controller, make_controller, sector_threat
-from looming.perception.gaps import (
-    EXIT_FRACTION,
-    EXIT_S,
-    GapController,
-    column_threat,
-    free_runs,
-    unknown_columns,
-)
+from looming.perception.gaps import GapController, column_threat, free_runs, unknown_columns
 from looming.types import Command, Obstacle, Threat
 
 W = 640  # px, 90 degrees: f = 320 px
@@ -233,73 +226,3 @@ def test_a_scan_turns_within_scan_max_deg_of_the_course_wherever_it_starts() -> 
         t += 1 / 15
     assert max(abs(y) for y in yaws) < math.radians(75.0 + 5.0)
     assert min(yaws) < 0 < max(yaws)  # both ways about the course
-
-
-def test_turned_away_from_the_course_a_move_toward_its_side_is_a_turn_back() -> None:
-    # a scan left the heading 59 degrees to the left: a sideways move to the right would go
-    # forward along the course too, toward what the turn looked away from (out of view)
-    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, stop_hover_s=0.2,
-                         scan_yaw_rate_radps=0.5)
-    c = GapController(cfg)
-    c.yaw_rad = math.radians(59.0)
-    ahead = [_ob(160, 420, 1.0, ttc_s=2.0)]  # the gap on the right is the cheaper
-    assert c.gap_shift(sector_threat(ahead, W, cfg), ahead, W) < 0
-    out = c.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0)
-    assert out.command is Command.STOP and out.velocity.vy_mps == 0.0
-    outs = _fly(c, [], 1 / 15, 6.0)
-    turning = [o.velocity.yaw_rate_radps for o in outs if o.command is Command.STOP]
-    assert min(turning) < -0.4 and max(turning) <= 0.0  # back toward the course's heading
-    go = next(o for o in outs if o.command is Command.FORWARD)
-    assert go.velocity.vy_mps == 0.0
-    assert abs(c.yaw_rad) < math.radians(5.0)  # it stops turning at the course's heading
-    # a move away from the course's side would go back along the course: a turn back too;
-    # with the heading near the course's, the move is sideways
-    away = [_ob(220, 480, 1.0, ttc_s=2.0)]  # the gap on the left is the cheaper
-    d = GapController(cfg)
-    d.yaw_rad = math.radians(59.0)
-    assert d.decide(sector_threat(away, W, cfg), away, W, 0.0).command is Command.STOP
-    near = GapController(cfg)
-    near.yaw_rad = math.radians(10.0)
-    out = near.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0)
-    assert out.command is Command.RIGHT and out.velocity.vy_mps < 0.0
-
-
-def test_after_a_turn_it_flies_slowly_until_the_new_heading_is_measured() -> None:
-    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, stop_hover_s=0.2,
-                         scan_yaw_rate_radps=0.5)
-    c = GapController(cfg)
-    _fly(c, [_ob(0, W, 1.0)], 0.0, 0.5)
-    assert c.state is Command.STOP
-    outs, t = [], 0.5
-    while t < 8.0:
-        outs.append((t, c.decide(Threat(), [], W, t)))
-        t += 1 / 15
-    go = next(i for i, (_, o) in enumerate(outs) if o.command is Command.FORWARD)
-    t_go = outs[go][0]
-    slow = [o.velocity.vx_mps for t, o in outs[go:] if t < t_go + EXIT_S - 0.1]
-    fast = [o.velocity.vx_mps for t, o in outs[go:] if t > t_go + EXIT_S + 0.1]
-    assert slow and all(v == pytest.approx(EXIT_FRACTION) for v in slow)
-    assert fast and all(v == pytest.approx(1.0) for v in fast)
-
-
-def test_what_was_seen_beside_the_way_stays_there_out_of_view() -> None:
-    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
-    c = GapController(cfg)
-    # flying straight, a parked car at the right edge of the view, 2 s ahead, 1.5 m to the right
-    car = [_cell(560, 640, 100, 2.0)]
-    _fly(c, car, 0.0, 0.5)
-    _fly(c, [], 0.5, 2.5)  # on, past the view's reach: the car is beside now
-    assert c.state is Command.FORWARD and c._seen
-    # an obstacle ahead whose cheaper gap is on the right, a move of about 1.2 m: that way is
-    # the car, out of view; it goes left
-    ahead = [_ob(200, 400, 1.0, ttc_s=2.0)]
-    assert c.decide(sector_threat(ahead, W, cfg), ahead, W, 2.5).command is Command.LEFT
-    fresh = GapController(cfg)
-    fresh.x_m = c.x_m
-    assert fresh.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0).command is Command.RIGHT
-    # what the vehicle flies through was not there: a false cell ahead on the line is forgotten
-    d = GapController(cfg)
-    _fly(d, [_cell(300, 340, 100, 1.0)], 0.0, 0.3)
-    assert d._seen
-    _fly(d, [], 0.3, 2.0)
-    assert not d._seen

@@ -18,14 +18,7 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   measured extent (and ``max_detour_m``), not by how long the threat lingers;
 * **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
   ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
-  the other way) until what blocked the view has left it, and flies on along the new heading,
-  slowly at first (:data:`EXIT_FRACTION`, :data:`EXIT_S`: a turn on the spot measures nothing
-  ahead). Turned more than :data:`TURNED_DEG` from the course, an avoidance is a turn back to
-  the course's heading, not a sideways move (that would go along the course: forward, toward
-  what the turn looked away from, or back);
-* **what was seen stays where it was**: the approaching obstacles measured while flying straight
-  are kept as points in the course's frame; one beside the vehicle (out of view) rules out a
-  sideways move, a gap or a slide back toward it;
+  the other way) until what blocked the view has left it, and flies on along the new heading;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
@@ -51,23 +44,6 @@ MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
 #: a slide back to the course begins only after the side it goes to has looked free this long
 #: (a threat there that flickers off for a frame is still there), s
 RETURN_CLEAR_S = 1.0
-#: turned this far from the course's heading, a sideways move goes along the course by
-#: sin(angle) per metre: forward, toward what the turn looked away from (out of view then), or
-#: back: an avoidance turns back to the course's heading to look there instead, deg
-TURNED_DEG = 20.0
-#: after a hover and turn, nothing along the new heading has been measured (the stages measure
-#: expansion, and a vehicle turning on the spot has none; the space stage needs its baseline and
-#: a steady velocity first): it flies this fraction of the cruise speed for EXIT_S, so that what
-#: it meets there is seen while it can still stop, and flies on at the cruise speed after
-EXIT_FRACTION = 0.5
-EXIT_S = 2.0
-#: what was seen stays where it was: the points of approaching obstacles measured while flying
-#: straight (their depth, time to contact times the speed, and the bearing of their edge nearest
-#: the line of flight) are kept in the course's frame, at most SEEN_MAX of them, up to SEEN_TTC_S
-#: away, and forgotten SEEN_BEHIND_M behind the vehicle or once it has flown through them
-SEEN_MAX = 400
-SEEN_TTC_S = 6.0
-SEEN_BEHIND_M = 3.0
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
@@ -158,9 +134,6 @@ class GapController(Controller):
         self._passed_side: Command | None = None
         self._passed_until_x = -math.inf
         self._forbid = 0.0  # the sign of the moves gap_shift leaves out (0: none)
-        self._scan_back = False  # this scan turns back to the course's heading
-        self._slow_until = -math.inf  # fly slowly until then: the new heading is unmeasured
-        self._seen: list[tuple[float, float]] = []  # what was seen, course frame (x, y), m
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -209,8 +182,6 @@ class GapController(Controller):
             shift = d * math.tan(bearing)
             if shift * self._forbid > 0.05:
                 continue  # back toward what the last avoidance passed and is beside it now
-            if abs(shift) > 0.05 and self._beside(shift, width_px):
-                continue  # toward something seen before, beside the vehicle and out of view
             cost = abs(self.y_m + shift) + 0.5 * abs(shift)
             if best is None or cost < best[0]:
                 best = (cost, shift)
@@ -232,9 +203,6 @@ class GapController(Controller):
             if passing:
                 assert self._passed_side is not None
                 side = self._passed_side
-            step = (1.0 if side is Command.LEFT else -1.0) * self.cfg.footprint_m
-            if self._beside(step, width_px) and not self._beside(-step, width_px):
-                side = Command.RIGHT if side is Command.LEFT else Command.LEFT
             self._target_y = self.y_m + (1.0 if side is Command.LEFT else -1.0) * \
                 self.cfg.footprint_m
             return side
@@ -247,46 +215,6 @@ class GapController(Controller):
                 and side is not self._passed_side):
             return self._passed_side
         return super()._remembered(side, t_s)
-
-    # -- what was seen --------------------------------------------------------------------------
-    def _remember(self, obstacles: Sequence[Obstacle], width_px: int) -> None:
-        """Keep the approaching obstacles measured while flying straight, in the course's frame;
-        forget what is far behind and what the vehicle has flown through (it was not there)."""
-        c, v = self.cfg, self._v
-        cy, sy = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        if v.vx_mps > 0.05 and v.vy_mps == 0.0 and v.yaw_rate_radps == 0.0 and width_px > 0:
-            f, cx = self._focal_px(width_px), width_px / 2.0
-            for ob in obstacles:
-                if (ob.kind == "ahead" or not ob.approaching or not math.isfinite(ob.ttc_s)
-                        or not 0.0 < ob.ttc_s <= SEEN_TTC_S):
-                    continue
-                x0, _, w, _ = ob.bbox_px
-                near = 0.0 if x0 <= cx <= x0 + w else min(x0 - cx, x0 + w - cx, key=abs)
-                a = ob.ttc_s * v.vx_mps  # along the heading
-                lat = -a * near / f  # left positive
-                self._seen.append((self.x_m + cy * a - sy * lat, self.y_m + sy * a + cy * lat))
-        r = c.footprint_m / 2.0
-        self._seen = [(x, y) for x, y in self._seen[-SEEN_MAX:]
-                      if (x - self.x_m) * cy + (y - self.y_m) * sy > -SEEN_BEHIND_M
-                      and math.hypot(x - self.x_m, y - self.y_m) > r]
-
-    def _beside(self, shift: float, width_px: int) -> bool:
-        """Whether a sideways move of ``shift`` (m, left positive) meets something seen before
-        that is beside the vehicle now, out of the camera's view: from just behind it to the
-        view's edge, on that side, within the move and the footprint beyond it."""
-        if not self._seen or width_px <= 0:
-            return False
-        c = self.cfg
-        cy, sy = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        edge = math.tan(math.radians(c.hfov_deg) / 2.0)
-        reach = abs(shift) + c.footprint_m
-        for x, y in self._seen:
-            dx, dy = x - self.x_m, y - self.y_m
-            a, lat = dx * cy + dy * sy, -dx * sy + dy * cy
-            if (lat * shift > 0 and abs(lat) <= reach and -c.footprint_m <= a
-                    and a * edge <= abs(lat)):
-                return True
-        return False
 
     # -- dead reckoning -------------------------------------------------------------------------
     def _integrate(self, t_s: float) -> None:
@@ -312,7 +240,6 @@ class GapController(Controller):
                t_s: float) -> ControlOutput:
         c = self.cfg
         self._integrate(t_s)
-        self._remember(obstacles, width_px)
         before = self.state
         if before is Command.STOP and self._stop_since is not None:
             return self._scan(threat, obstacles, width_px, t_s)
@@ -326,16 +253,9 @@ class GapController(Controller):
             cmd = before
             self.state = before
             out = ControlOutput(before, self._velocity(before))
-        turned = abs(self.yaw_rad) > math.radians(TURNED_DEG)
         if cmd is Command.STOP or (before is Command.FORWARD and self._no_gap
                                    and cmd in (Command.LEFT, Command.RIGHT)):
-            return self._stop(t_s, obstacles, back=turned)
-        if before is Command.FORWARD and cmd in (Command.LEFT, Command.RIGHT) and turned:
-            # turned away from the course, a sideways move is no longer one: toward the
-            # course's side it goes forward along the course, toward what the turn looked away
-            # from (beside the vehicle, out of view), and away from it it goes back along the
-            # course: turn back toward the course's heading and look first
-            return self._stop(t_s, obstacles, back=True)
+            return self._stop(t_s, obstacles)
         if cmd in (Command.LEFT, Command.RIGHT):
             side = 1.0 if cmd is Command.LEFT else -1.0
             if before is cmd and threat.centre >= c.on_threshold:
@@ -398,8 +318,7 @@ class GapController(Controller):
                 vy *= math.cos(self.yaw_rad)
         else:
             self._returning = False
-        vx = c.cruise_mps * (EXIT_FRACTION if t_s < self._slow_until else 1.0)
-        return self._out(Command.FORWARD, Velocity(vx, vy, 0.0, yaw_rate))
+        return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
 
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
         """Whether something stands in the way of the slide back: a column between straight
@@ -407,9 +326,6 @@ class GapController(Controller):
         on the course, or a cell of the space stage that will be reached within
         ``ttc_threat_s`` (a parked car or a tree the sector threat does not show yet)."""
         c = self.cfg
-        toward = -1.0 if self.y_m > 0 else 1.0  # the course's side
-        if self._beside(toward * c.return_lateral_mps, width_px):
-            return True  # beside the vehicle on that side, seen before and out of view now
         if width_px <= 0 or not obstacles:
             return False
         col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s,
@@ -419,13 +335,12 @@ class GapController(Controller):
                         / self._focal_px(width_px))  # left positive
         reach = math.atan(c.return_lateral_mps / max(c.cruise_mps, 0.2)) \
             + math.atan(c.footprint_m / 2.0)
+        toward = -1.0 if self.y_m > 0 else 1.0  # the course's side
         band = (mid * toward >= 0.0) & (mid * toward <= reach)
         return bool((col[band] >= c.off_threshold).any())
 
-    def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = (), back: bool = False
-              ) -> ControlOutput:
+    def _stop(self, t_s: float, obstacles: Sequence[Obstacle] = ()) -> ControlOutput:
         self.state = Command.STOP
-        self._scan_back = back
         self._stop_since, self._yaw_at_stop = t_s, self.yaw_rad
         self._stop_distance_m = self._distance_m(obstacles)
         self._scan_dir, self._scanned = 0.0, 0
@@ -442,9 +357,6 @@ class GapController(Controller):
         # what blocked the whole view must leave it, with the footprint beside it
         need = min(math.radians(c.scan_max_deg), math.radians(c.hfov_deg) / 2.0
                    + math.atan(c.footprint_m / self._stop_distance_m))
-        if self._scan_back and self._scanned <= 1:
-            # turning back toward the course's heading: that is where it wants to look
-            need = min(need, abs(self._yaw_at_stop))
         if self._scan_dir != 0.0 and turned >= need and threat.centre < c.off_threshold:
             # what blocked the way is at the view's edge now, and the centre is clear: fly on
             # along the new heading (the camera looks where it goes)
@@ -452,8 +364,7 @@ class GapController(Controller):
             self._clear_since = None
             self._target_y = None
             self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
-            self._slow_until = t_s + EXIT_S
-            return self._out(Command.FORWARD, Velocity(EXIT_FRACTION * c.cruise_mps))
+            return self._out(Command.FORWARD, Velocity(c.cruise_mps))
         limit = math.radians(c.scan_max_deg)
         if self._scan_dir == 0.0:
             self._scan_dir = 1.0 if self.y_m <= 0 else -1.0  # toward the course first
@@ -462,8 +373,6 @@ class GapController(Controller):
             if self._passed_side is not None and self.x_m < self._passed_until_x:
                 # what the last avoidance passed is beside: turn away from it first
                 self._scan_dir = 1.0 if self._passed_side is Command.LEFT else -1.0
-            if self._scan_back:
-                self._scan_dir = -1.0 if self.yaw_rad > 0 else 1.0  # back to the course heading
             if self.yaw_rad * self._scan_dir >= limit:
                 self._scan_dir = -self._scan_dir  # already turned that far: the other way
             self._scanned = 1
