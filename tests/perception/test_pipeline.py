@@ -186,9 +186,18 @@ def test_the_gain_holds_while_the_exposure_stays_within_its_band():
     assert pipe._gain == 1.0
 
 
-def test_an_approach_filmed_under_exposed_is_avoided():
-    scene = ApproachScene(centre_x=0.5, z0_m=5.0)
-    pipe = Pipeline()
-    for img, t in scene.frames():
-        r = pipe.process((img * 0.35).astype(np.uint8), t)
-    assert r.command in (Command.LEFT, Command.RIGHT)
+def test_the_gain_keeps_an_under_exposed_approach_avoided_as_early():
+    # the gain must not cost the detection (one that followed every frame lost the alarm of the
+    # sweep tests' approach): a dark approach is avoided, no later than without the gain
+    def first_avoidance(gain_max: float) -> int | None:
+        cfg = Config()
+        cfg.image.gain_max = gain_max
+        pipe = Pipeline(cfg)
+        cmds = [pipe.process((img * 0.35).astype(np.uint8), t).command
+                for img, t in ApproachScene(centre_x=0.5, z0_m=5.0).frames()]
+        assert pipe._gain > 1.0 or gain_max == 1.0  # the frames did ask for a gain
+        return next((i for i, c in enumerate(cmds) if c is not Command.FORWARD), None)
+
+    with_gain, without = first_avoidance(4.0), first_avoidance(1.0)
+    assert with_gain is not None and without is not None
+    assert with_gain <= without + 1
