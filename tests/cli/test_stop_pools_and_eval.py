@@ -184,6 +184,9 @@ def test_sweep_with_a_busy_pool_stops_at_once_and_says_how(tmp_path, signame):
     workers: set[int] = set()
     try:
         wait_for(proc, lambda: stored() >= 3)
+        # the two workers' tasks end in pairs: a moment later both are inside their next
+        # 1.5 s tasks, so no result is being written between the count and the signal
+        time.sleep(0.4)
         workers = children(proc.pid)
         at_signal = stored()
         proc.send_signal(getattr(signal, signame))
