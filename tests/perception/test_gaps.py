@@ -226,3 +226,21 @@ def test_a_scan_turns_within_scan_max_deg_of_the_course_wherever_it_starts() -> 
         t += 1 / 15
     assert max(abs(y) for y in yaws) < math.radians(75.0 + 5.0)
     assert min(yaws) < 0 < max(yaws)  # both ways about the course
+
+
+def test_the_slide_back_waits_for_a_group_of_points_beside_the_course() -> None:
+    # a low crate left of the course: below the space stage's strips, seen only as a group of
+    # tracked points, off the course (the decision gives it no threat) and expanding
+    cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4,
+                         ttc_threat_s=2.0)
+    c = GapController(cfg)
+    _fly(c, [_ob(260, 340, 1.0, ttc_s=2.0)], 0.0, 0.3)  # right round a tree
+    _fly(c, [], 0.3, 5.0)
+    assert c.y_m < -0.5  # right of the course, past the tree: the slide back goes left
+    crate = [Obstacle(bbox_px=(100, 220, 150, 120), centre_px=(175, 280), n_points=12,
+                      approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
+    assert c.decide(sector_threat(crate, W, cfg), crate, W, 5.0).velocity.vy_mps == 0.0
+    # the same crate on the other side is no reason to wait
+    right = [Obstacle(bbox_px=(460, 220, 150, 120), centre_px=(535, 280), n_points=12,
+                      approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
+    assert c.decide(sector_threat(right, W, cfg), right, W, 5.1).velocity.vy_mps > 0

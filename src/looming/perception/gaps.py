@@ -23,7 +23,8 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
   ``return_lateral_mps`` once that side has looked free for :data:`RETURN_CLEAR_S` and nothing
-  the space stage measured stands in the slide's way, goes on steadily while that side stays
+  approaching off the course (a cell of the space stage, a group of tracked points) stands in
+  the slide's way, goes on steadily while that side stays
   under ``on_threshold``, and turns back to the course heading. Until then, what it passed is
   beside it: a new avoidance takes no gap back toward it, and a scan turns away from it first.
 """
@@ -47,17 +48,19 @@ RETURN_CLEAR_S = 1.0
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
-                  ttc_threat_s: float | None = None, within_s: float = math.inf) -> np.ndarray:
+                  ttc_threat_s: float | None = None, within_s: float = math.inf,
+                  kinds: tuple[str, ...] = ("column",)) -> np.ndarray:
     """``(columns,)`` the largest threat of the obstacles whose box covers each column.
 
-    With ``ttc_threat_s``, a strip of the space stage (``kind = "column"``) off the course counts
-    with the threat of its own expansion (``ttc_threat_s / ttc``): the decision gives it none,
-    since the vehicle passes it flying straight, but it is what a sideways move would meet."""
+    With ``ttc_threat_s``, an obstacle of ``kinds`` (by default the strips of the space stage,
+    ``kind = "column"``) off the course counts with the threat of its own expansion
+    (``ttc_threat_s / ttc``): the decision gives it none, since the vehicle passes it flying
+    straight, but it is what a sideways move would meet."""
     out = np.zeros(columns)
     scale = columns / max(1, width_px)
     for ob in obstacles:
         threat = ob.threat
-        if (threat <= 0 and ttc_threat_s is not None and ob.kind == "column" and ob.approaching
+        if (threat <= 0 and ttc_threat_s is not None and ob.kind in kinds and ob.approaching
                 and math.isfinite(ob.ttc_s) and 0 < ob.ttc_s <= within_s):
             threat = min(1.0, ttc_threat_s / ob.ttc_s)
         if threat <= 0:
@@ -323,13 +326,15 @@ class GapController(Controller):
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
         """Whether something stands in the way of the slide back: a column between straight
         ahead and the slide's direction (and the footprint beyond it, 2 m on) holds an obstacle
-        on the course, or a cell of the space stage that will be reached within
-        ``ttc_threat_s`` (a parked car or a tree the sector threat does not show yet)."""
+        on the course, or something off the course that will be reached within
+        ``ttc_threat_s``: a cell of the space stage or a group of tracked points (a parked car,
+        a tree, or a low crate below the space stage's strips, that the sector threat leaves
+        out because flying straight passes it)."""
         c = self.cfg
         if width_px <= 0 or not obstacles:
             return False
         col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s,
-                            within_s=c.ttc_threat_s)
+                            within_s=c.ttc_threat_s, kinds=("column", "points"))
         edges = np.linspace(0, width_px, COLUMNS + 1)
         mid = np.arctan((width_px / 2.0 - (edges[:-1] + edges[1:]) / 2.0)
                         / self._focal_px(width_px))  # left positive
