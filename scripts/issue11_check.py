@@ -17,7 +17,12 @@ command").
    seeds, 90 flights, 150 obstacles; about 4 minutes on two idle cores, stored in
    ``OUT/closed-loop``, so a rerun skips what is done): at least 146 avoided.
 
-5. Before -> after per sequence: against ``scripts/issue11_baseline.json`` (main 0d4633e's
+5. ``--stress DIR``: the same evaluation on each copy of the data that
+   ``scripts/stress_data.py DIR`` wrote (resized, re-exposed, noisy, mirrored, rolled, frames
+   dropped), one row per copy (as recorded first), to ``OUT/stress.json``: a change that helps
+   the sequences as recorded and hurts a copy is not an improvement.
+
+6. Before -> after per sequence: against ``scripts/issue11_baseline.json`` (main 0d4633e's
    pipeline, the issue's "before", 10 fps, clear 3 s, gap carry) when the settings match, or
    against ``--compare OUT/collision.json`` of any earlier run.
 
@@ -119,6 +124,36 @@ def compare(before: dict, after: dict) -> str:  # type: ignore[type-arg]
     return table(["sequence"] + [h for _, h in cols], rows)
 
 
+def check_stress(args: argparse.Namespace, cfg, mode) -> None:  # type: ignore[no-untyped-def]
+    """The pooled figures on each copy under ``args.stress``, one row each (module doc, 5)."""
+    from looming.eval.collision import evaluate_collision
+    from looming.eval.common import table
+
+    root = Path(args.stress)
+    copies = [("as recorded", DATA)] + [
+        (q.name, q) for q in sorted(root.iterdir())
+        if q.is_dir() and all((q / d).is_dir() for d in DATASETS)]
+    if len(copies) == 1:
+        print(f"(--stress: no copies under {root}: write them with scripts/stress_data.py {root})")
+        return
+    rows, data = [], {}
+    for name, base in copies:
+        rep = evaluate_collision([base / d for d in DATASETS], cfg, mode, fps=args.fps,
+                                 progress=True, clear_s=args.clear_s, gap=args.gap, onsets=False)
+        o = rep.overall
+        data[name] = {k: o[k] for k in ("events", "warned", "lead_s_median", "false_alarm_rate",
+                                        "f1")}
+        lead, fa, f1 = o["lead_s_median"], o["false_alarm_rate"], o["f1"]
+        rows.append([name, f"{o['warned']} of {o['events']}",
+                     "missed" if lead is None else f"{lead:.1f}",
+                     "-" if fa is None else f"{fa:.1%}", "-" if f1 is None else f"{f1:.3f}"])
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "stress.json").write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    print(f"\nThe copies of {root} (pooled, {args.fps:g} fps)\n"
+          + table(["copy", "warned", "median lead s", "false alarms", "F1"], rows) + "\n")
+
+
 def check_bottle(cfg, mode) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
     from looming import runner
     from looming.perception.pipeline import Pipeline
@@ -206,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-compare", action="store_true", help="no before -> after table")
     p.add_argument("--bench", action="store_true", help="also the bench line")
     p.add_argument("--passes", type=int, default=3, help="bench passes (3)")
+    p.add_argument("--stress", metavar="DIR", default=None,
+                   help="also score each copy scripts/stress_data.py wrote to DIR")
     p.add_argument("--closed-loop", action="store_true",
                    help="also the simulator closed loop (six seeds, long)")
     args = p.parse_args(argv)
@@ -221,7 +258,12 @@ def main(argv: list[str] | None = None) -> int:
                 raise LoomingError(f"{DATA / d} not found: set LOOMING_DATA to the data folder")
         if args.compare and not Path(args.compare).is_file():
             raise LoomingError(f"--compare: {args.compare} not found")
+        if args.stress and not Path(args.stress).is_dir():
+            raise LoomingError(f"--stress: {args.stress} is not a folder (write it with "
+                               f"scripts/stress_data.py {args.stress})")
         results = check_collision(args, cfg, mode)
+        if args.stress:
+            check_stress(args, cfg, mode)
         results.append(check_bottle(cfg, mode))
         if args.bench:
             results += check_bench(args)

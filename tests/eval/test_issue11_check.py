@@ -48,3 +48,53 @@ def test_missing_data_is_one_sentence_and_exit_2(check, capsys):
     assert check.main(["--out", "unused"]) == 2
     err = capsys.readouterr().err
     assert "not found: set LOOMING_DATA" in err and "Traceback" not in err
+
+
+def _tiny_data(root: Path) -> Path:
+    """Both datasets with one short sequence each: a texture drifting, the last frames label 1."""
+    import cv2
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    tex = cv2.GaussianBlur(rng.integers(0, 256, (200, 260)).astype(np.uint8), (0, 0), 2.0)
+    for ds in ("dronet-zurich-bicycle", "pulp-himax-collision"):
+        seq = root / ds / "seq"
+        seq.mkdir(parents=True)
+        for n in range(1, 13):
+            cv2.imwrite(str(seq / f"frame_{n}.pgm"), tex[n : n + 120, n : n + 160])
+        (seq / "labels.txt").write_text("0\n" * 9 + "1\n" * 3)  # no frame 3 s clear
+    return root
+
+
+def test_stress_scores_each_copy_in_one_table_and_writes_it(monkeypatch, tmp_path, capsys):
+    data = _tiny_data(tmp_path / "data")
+    _tiny_data(tmp_path / "copies" / "mirror")
+    (tmp_path / "copies" / "not-a-copy").mkdir()  # without both datasets: left out
+    monkeypatch.setenv("LOOMING_DATA", str(data))
+    spec = importlib.util.spec_from_file_location("issue11_check", ROOT / "scripts" / "issue11_check.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    import argparse
+
+    from looming.config import Config, Mode
+
+    args = argparse.Namespace(stress=str(tmp_path / "copies"), out=str(tmp_path / "out"), fps=10.0,
+                              clear_s=3.0, gap="carry")
+    mod.check_stress(args, Config(), Mode.PROPOSED)
+    got = json.loads((tmp_path / "out" / "stress.json").read_text())
+    assert list(got) == ["as recorded", "mirror"]
+    assert got["mirror"]["events"] == 2 and got["mirror"]["false_alarm_rate"] is None
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
+    assert [r.split("|")[1].strip() for r in rows[1:]] == ["as recorded", "mirror"]  # after the header
+
+
+def test_a_stress_folder_that_is_not_there_is_one_sentence_and_exit_2(monkeypatch, tmp_path,
+                                                                      capsys):
+    data = _tiny_data(tmp_path / "data")
+    monkeypatch.setenv("LOOMING_DATA", str(data))
+    spec = importlib.util.spec_from_file_location("issue11_check", ROOT / "scripts" / "issue11_check.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path / "o"), "--stress", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert "--stress:" in err and "scripts/stress_data.py" in err and "Traceback" not in err

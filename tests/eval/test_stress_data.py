@@ -54,3 +54,22 @@ def test_an_unknown_variant_or_absent_data_is_refused_with_a_sentence(monkeypatc
     mod = _load(monkeypatch, tmp_path / "nothing")
     assert mod.main([str(tmp_path / "o")]) == 2
     assert "is absent (set LOOMING_DATA)" in capsys.readouterr().err
+
+
+def test_drop_keeps_every_other_frame_with_its_label_and_mirror_flips(monkeypatch, tmp_path, data):
+    mod = _load(monkeypatch, data)
+    out = tmp_path / "out"
+    assert mod.main([str(out), "--variants", "drop,drop-odd,mirror,bright"]) == 0
+    src_dir = data / "dronet-zurich-bicycle" / "seq"
+    even = out / "drop" / "dronet-zurich-bicycle" / "seq"
+    assert sorted(p.name for p in even.glob("*.pgm")) == ["frame_2.pgm"]
+    assert (even / "labels.txt").read_text() == "0\n"
+    odd = out / "drop-odd" / "dronet-zurich-bicycle" / "seq"
+    assert sorted(p.name for p in odd.glob("*.pgm")) == ["frame_1.pgm", "frame_3.pgm"]
+    assert (odd / "labels.txt").read_text() == "0\n1\n"
+    src = cv2.imread(str(src_dir / "frame_3.pgm"), 0)
+    assert np.array_equal(cv2.imread(str(odd / "frame_3.pgm"), 0), src)  # dropped, not changed
+    mirrored = cv2.imread(str(out / "mirror" / "dronet-zurich-bicycle" / "seq" / "frame_3.pgm"), 0)
+    assert np.array_equal(mirrored, src[:, ::-1])
+    bright = cv2.imread(str(out / "bright" / "dronet-zurich-bicycle" / "seq" / "frame_3.pgm"), 0)
+    assert np.array_equal(bright, np.clip(src * 1.6, 0, 255).astype(np.uint8))
