@@ -368,6 +368,9 @@ class CourseConfig:
     ground_ratio: float = param(2.0, "the window ahead is ground when its lower half's time to "
                                 "contact is this many times shorter than its upper half's (0 = off)",
                                 unit="ratio", lo=0.0, hi=10.0)
+    ground_clear_m: float = param(0.0, "the window's lower half is ground only when the surface "
+                                  "its growth implies at decision.cruise_mps is this far below "
+                                  "(0 = any)", unit="m", lo=0.0, hi=10.0)
 
 
 @dataclass

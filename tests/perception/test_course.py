@@ -130,17 +130,24 @@ def _split_zoom(t: float, growth_top: float, growth_bottom: float) -> np.ndarray
     return out
 
 
-@pytest.mark.parametrize(("growth_top", "growth_bottom", "ratio", "lo", "hi"), [
-    (1.04, 1.5, 2.0, 8.0, 20.0),   # ground: the upper half's 12.5 s
-    (1.04, 1.5, 0.0, 0.5, 5.0),    # the rule off: the road's short time to contact
-    (1.2, 1.2, 2.0, 1.9, 3.1),     # upright: the window's own 2.5 s, rule or not
+@pytest.mark.parametrize(("growth_top", "growth_bottom", "ratio", "clear", "lo", "hi"), [
+    (1.04, 1.5, 2.0, 0.0, 8.0, 20.0),   # ground: the upper half's 12.5 s
+    (1.04, 1.5, 0.0, 0.0, 0.5, 5.0),    # the rule off: the road's short time to contact
+    (1.2, 1.2, 2.0, 0.0, 1.9, 3.1),     # upright: the window's own 2.5 s, rule or not
+    # the lower half's growth at 1 m/s puts its surface 0.1 m below the camera: a crate's top,
+    # not the ground, when the ground must be 0.5 m below; at 0.05 m it is ground again
+    (1.04, 1.5, 2.0, 0.5, 0.5, 5.0),
+    (1.04, 1.5, 2.0, 0.05, 8.0, 20.0),
 ])
 def test_the_window_on_the_road_reads_what_stands_above_it(growth_top, growth_bottom, ratio,
-                                                           lo, hi):
+                                                           clear, lo, hi):
     """course.ground_ratio: when the window ahead's lower half expands this many times faster
-    than its upper half (the road), its time to contact is the upper half's."""
+    than its upper half (the road), its time to contact is the upper half's; with
+    course.ground_clear_m, only when the surface it implies is that far below the camera."""
     cfg = load_toml("course")
     cfg.course.ground_ratio = ratio
+    cfg.course.ground_clear_m = clear
+    cfg.decision.cruise_mps = 1.0
     pipe = Pipeline(cfg)
     ttc = []
     for i in range(25):

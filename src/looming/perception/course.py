@@ -393,19 +393,31 @@ class Course(Stage[CourseResult]):
         return refine(self.scales, found[1], found[0])
 
     def _off_ground(self, prev: np.ndarray, grey: np.ndarray, box: tuple[int, int, int, int],
-                    shift: tuple[float, float], scale: float) -> float:
+                    shift: tuple[float, float], scale: float, dt: float = 0.0,
+                    foe_y: float = 0.0) -> float:
         """The window's scale, or its upper half's when the window is ground.
 
         The road ahead seen below the horizon comes closer row by row (its distance is
         ``f h / (y - y_horizon)``), so the lower half of a window on it expands faster than the
         upper half, while an upright obstacle expands as one. When the lower half's time to
         contact is ``ground_ratio`` times shorter than the upper half's, the window's time to
-        contact is the upper half's: what stands above the road."""
+        contact is the upper half's: what stands above the road.
+
+        With ``ground_clear_m``, the lower half is ground only when the surface it shows lies
+        that far below the camera: a horizontal surface ``h`` below, seen ``dy`` rows below the
+        FOE, is ``f h / dy`` away and grows by ``s - 1 = v dt dy / (f h)`` over ``dt`` at the
+        speed ``v``, so ``h = v dt dy / (f (s - 1))``. A crate's top 0.2 m below the camera
+        expands five times faster than the ground 1 m below, and is what the vehicle hits."""
         x, y, w, h = box
         top = self._half_scale(prev, grey, (x, y, w, h // 2), shift)
         bottom = self._half_scale(prev, grey, (x, y + h // 2, w, h - h // 2), shift)
         if top is None or bottom is None or bottom <= 1.0 + 1e-3:
             return scale
+        if self.cfg.ground_clear_m > 0 and dt > 0:
+            dy = max(1.0, y + h // 2 + (h - h // 2) / 2.0 - foe_y)  # the lower half's centre
+            below_m = self.speed_mps * dt * dy / (self.focal_px(grey.shape[1]) * (bottom - 1.0))
+            if below_m < self.cfg.ground_clear_m:
+                return scale  # too close below the camera to be the ground
         # tau = dt / (s - 1): tau_bottom * ratio < tau_top  <=>  (s_top - 1) * ratio < s_bottom - 1
         if (top - 1.0) * self.cfg.ground_ratio < bottom - 1.0:
             return top
@@ -444,7 +456,7 @@ class Course(Stage[CourseResult]):
         scale = refine(self.scales, scores, best)
         score = float(scores[best])
         if self.cfg.ground_ratio > 0 and scale > 1.0 + dt / GROUND_CHECK_S:
-            scale = self._off_ground(prev, grey, box, (sx, sy), scale)
+            scale = self._off_ground(prev, grey, box, (sx, sy), scale, dt, foe[1])
         approaching = score >= self.cfg.min_score and scale > 1.0 + 1e-3
         ttc = dt / (scale - 1.0) if approaching else math.inf
         box_in = (int(round(x0 / k)), int(round(y0 / k)), int(round(bw / k)), int(round(bh / k)))
