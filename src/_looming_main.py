@@ -19,7 +19,13 @@ class _StoppedEarly(KeyboardInterrupt):
         self.signum = signum
 
 
+#: the stop signals received while loading, in order: a library's import that catches every
+#: exception may swallow the one raised, so :func:`looming._cli.main.main` looks here too.
+RECEIVED: list[int] = []
+
+
 def _early(signum: int, _frame: object) -> None:
+    RECEIVED.append(signum)
     raise _StoppedEarly(signum)
 
 

@@ -247,3 +247,19 @@ def test_sim_stopped_mid_way_keeps_the_finished_runs(tmp_path, signame):
         assert decoded_frames(interrupted) >= 1
     assert (out / "paths.png").exists() and cv2.imread(str(out / "paths.png")) is not None
     assert not list(out.glob(".*tmp"))
+
+
+def test_a_signal_swallowed_while_loading_still_stops_with_one_line(monkeypatch, capsys):
+    """A library whose import catches every exception would swallow the exception a Ctrl-C
+    raises while the program loads, and the work would go on (one possible cause of a run that
+    ended with exit 0 after the signal, seen once under load): the signal is noted, and the
+    command line stops before any work."""
+    import _looming_main
+    from looming._cli.main import main
+
+    monkeypatch.setattr(_looming_main, "RECEIVED", [int(signal.SIGTERM)])
+    assert main(["config", "show"]) == 128 + int(signal.SIGTERM)
+    out = capsys.readouterr()
+    assert out.err.strip() == "looming: stopped by SIGTERM" and out.out == ""
+    monkeypatch.setattr(_looming_main, "RECEIVED", [])
+    assert main(["config", "show"]) == 0

@@ -54,6 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with stop_on_signals():
         try:
+            early = _swallowed_early()
+            if early is not None:  # raised while loading where a library caught it
+                raise Stopped(early)
             return _main(argv)
         except Stopped as exc:
             _say(f"looming: stopped by {exc.signame}")
@@ -71,6 +74,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             _say("looming: error: out of memory: give smaller frames (resize the input) or "
                  "fewer of them")
             return 2
+
+
+def _swallowed_early() -> str | None:
+    """The name of a stop signal received while the program loaded whose exception something
+    caught (``_looming_main.RECEIVED``; the program went on loading), or ``None``."""
+    import signal
+
+    mod = sys.modules.get("_looming_main")
+    got = getattr(mod, "RECEIVED", None)
+    return signal.Signals(got[0]).name if got else None
 
 
 def _say(text: str) -> None:
