@@ -112,11 +112,6 @@ KEEP: dict[str, Callable[[int], bool]] = {"drop": lambda n: n % 2 == 0,
                                           "drop-odd": lambda n: n % 2 == 1}
 
 
-def _number(path: Path) -> int:
-    """N of ``frame_N.pgm``."""
-    return int(path.stem.split("_")[-1])
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("out", help="output folder (one subfolder per variant)")
@@ -133,26 +128,35 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         print(f"stress_data.py: {DATA / missing[0]} is absent (set LOOMING_DATA)", file=sys.stderr)
         return 2
+    from looming.errors import LoomingError
+    from looming.eval.collision import read_sequence
+
+    try:  # the layout checked (labels.txt, one label a frame) before anything is written
+        seqs = [(ds, read_sequence(q)) for ds in DATASETS
+                for q in sorted(q for q in (DATA / ds).iterdir() if q.is_dir())]
+    except LoomingError as exc:
+        print(f"stress_data.py: {exc}", file=sys.stderr)
+        return 2
     for name in names:
         rng = np.random.default_rng(0)
-        for ds in DATASETS:
-            for seq in sorted(q for q in (DATA / ds).iterdir() if q.is_dir()):
-                dst = Path(a.out) / name / ds / seq.name
-                dst.mkdir(parents=True, exist_ok=True)
-                frames = sorted(seq.glob("frame_*.pgm"), key=_number)
-                labels = (seq / "labels.txt").read_text().split()
-                keep = KEEP.get(name, lambda _n: True)
-                kept = []
-                for f, label in zip(frames, labels, strict=True):
-                    if not keep(_number(f)):
-                        continue
-                    im = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
-                    cv2.imwrite(str(dst / f.name), VARIANTS[name](im, rng))
-                    kept.append(label)
-                (dst / "labels.txt").write_text("".join(f"{lab}\n" for lab in kept))
-                for f in seq.iterdir():
-                    if f.is_file() and f.suffix != ".pgm" and f.name != "labels.txt":
-                        shutil.copy(f, dst / f.name)
+        keep = KEEP.get(name, lambda _n: True)
+        for ds, seq in seqs:
+            dst = Path(a.out) / name / ds / seq.name
+            dst.mkdir(parents=True, exist_ok=True)
+            kept = []
+            for num, f, label in zip(seq.numbers, seq.paths, seq.labels, strict=True):
+                if not keep(int(num)):
+                    continue
+                im = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+                if im is None:
+                    print(f"stress_data.py: {f} is not a readable image", file=sys.stderr)
+                    return 2
+                cv2.imwrite(str(dst / f.name), VARIANTS[name](im, rng))
+                kept.append("1" if label else "0")
+            (dst / "labels.txt").write_text("".join(f"{lab}\n" for lab in kept))
+            for f in seq.folder.iterdir():
+                if f.is_file() and f.suffix != ".pgm" and f.name != "labels.txt":
+                    shutil.copy(f, dst / f.name)
         print(f"{name}: {Path(a.out) / name}")
     return 0
 

@@ -73,3 +73,17 @@ def test_drop_keeps_every_other_frame_with_its_label_and_mirror_flips(monkeypatc
     assert np.array_equal(mirrored, src[:, ::-1])
     bright = cv2.imread(str(out / "bright" / "dronet-zurich-bicycle" / "seq" / "frame_3.pgm"), 0)
     assert np.array_equal(bright, np.clip(src * 1.6, 0, 255).astype(np.uint8))
+
+
+def test_a_sequence_without_its_labels_or_with_a_broken_frame_is_one_sentence(monkeypatch, tmp_path,
+                                                                             data, capsys):
+    (data / "pulp-himax-collision" / "seq" / "labels.txt").unlink()
+    mod = _load(monkeypatch, data)
+    assert mod.main([str(tmp_path / "o"), "--variants", "dark"]) == 2
+    err = capsys.readouterr().err
+    assert "labels.txt" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()  # nothing written before the check
+    (data / "pulp-himax-collision" / "seq" / "labels.txt").write_text("0\n0\n1\n")
+    (data / "dronet-zurich-bicycle" / "seq" / "frame_2.pgm").write_bytes(b"not an image")
+    assert mod.main([str(tmp_path / "o"), "--variants", "dark"]) == 2
+    assert "frame_2.pgm is not a readable image" in capsys.readouterr().err
