@@ -244,3 +244,24 @@ def test_the_slide_back_waits_for_a_group_of_points_beside_the_course() -> None:
     right = [Obstacle(bbox_px=(460, 220, 150, 120), centre_px=(535, 280), n_points=12,
                       approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
     assert c.decide(sector_threat(right, W, cfg), right, W, 5.1).velocity.vy_mps > 0
+
+
+def test_after_a_hover_and_turn_it_flies_on_slowly_until_the_stages_have_measured() -> None:
+    # turning on the spot, nothing expands: the camera has measured nothing along the new
+    # heading, and what stands there close (a parked car beside the street) is seen only after
+    # about a second of forward motion. It flies that stretch at part of the cruise speed.
+    from looming.perception.gaps import PROBE_FRACTION, PROBE_S
+
+    cfg = DecisionConfig(strategy="gaps", stop_hover_s=0.5, scan_yaw_rate_radps=0.5)
+    c = GapController(cfg)
+    _fly(c, [_ob(0, W, 1.0)], 0.0, 1.5)
+    assert c.state is Command.STOP
+    outs = _fly(c, [], 1.5, 12.0)
+    go = next(i for i, o in enumerate(outs) if o.command is Command.FORWARD)
+    since = [(i - go) / 15 for i in range(len(outs))]  # s since it flew on
+    slow = [o.velocity.vx_mps for o, t in zip(outs, since, strict=True)
+            if 0 <= t < PROBE_S - 0.1]
+    later = [o.velocity.vx_mps for o, t in zip(outs, since, strict=True) if t > PROBE_S + 0.1]
+    assert slow and all(v == pytest.approx(PROBE_FRACTION * cfg.cruise_mps) for v in slow)
+    assert later and all(v == pytest.approx(cfg.cruise_mps) for v in later)
+    assert all(o.command is Command.FORWARD for o in outs[go:])

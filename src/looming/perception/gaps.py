@@ -18,7 +18,8 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   measured extent (and ``max_detour_m``), not by how long the threat lingers;
 * **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
   ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
-  the other way) until what blocked the view has left it, and flies on along the new heading;
+  the other way) until what blocked the view has left it, and flies on along the new heading,
+  slowly at first (:data:`PROBE_S`): the turn on the spot measured nothing along it;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
@@ -45,6 +46,13 @@ MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
 #: a slide back to the course begins only after the side it goes to has looked free this long
 #: (a threat there that flickers off for a frame is still there), s
 RETURN_CLEAR_S = 1.0
+#: after a hover and turn, the vehicle flies on along the new heading at PROBE_FRACTION of the
+#: cruise speed for PROBE_S: turning on the spot, the camera measured nothing along it (nothing
+#: expands without forward motion), and the stages need about a second of steady forward
+#: motion before they measure (the space stage 0.8 s, the window ahead 0.5 s, the clock three
+#: frames); slower, the way it covers blind is shorter
+PROBE_FRACTION = 0.5
+PROBE_S = 2.0
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
@@ -137,19 +145,25 @@ class GapController(Controller):
         self._passed_side: Command | None = None
         self._passed_until_x = -math.inf
         self._forbid = 0.0  # the sign of the moves gap_shift leaves out (0: none)
+        self._probe_until = -math.inf  # flying on slowly after a hover and turn until then, s
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
         return (width_px / 2.0) / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
 
+    def _speed_mps(self) -> float:
+        """The forward speed flown: the cruise speed, or a part of it after a hover and turn."""
+        probing = self._t is not None and self._t < self._probe_until
+        return self.cfg.cruise_mps * (PROBE_FRACTION if probing else 1.0)
+
     def _distance_m(self, obstacles: Sequence[Obstacle]) -> float:
-        """How far the threatening obstacles are: the shortest time to contact times the cruise
-        speed (``ttc_threat_s`` of it when none is measured), 0.5 m at least."""
+        """How far the threatening obstacles are: the shortest time to contact times the speed
+        flown (``ttc_threat_s`` of it when none is measured), 0.5 m at least."""
         c = self.cfg
         ttcs = [o.ttc_s for o in obstacles if o.threat >= c.off_threshold
                 and math.isfinite(o.ttc_s) and o.ttc_s > 0]
         ttc = min(ttcs) if ttcs else c.ttc_threat_s
-        return max(0.5, min(ttc, 2.0 * c.ttc_threat_s) * max(c.cruise_mps, 0.2))
+        return max(0.5, min(ttc, 2.0 * c.ttc_threat_s) * max(self._speed_mps(), 0.2))
 
     def gap_shift(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
                   ) -> float | None:
@@ -321,7 +335,7 @@ class GapController(Controller):
                 vy *= math.cos(self.yaw_rad)
         else:
             self._returning = False
-        return self._out(Command.FORWARD, Velocity(c.cruise_mps, vy, 0.0, yaw_rate))
+        return self._out(Command.FORWARD, Velocity(self._speed_mps(), vy, 0.0, yaw_rate))
 
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
         """Whether something stands in the way of the slide back: a column between straight
@@ -338,7 +352,7 @@ class GapController(Controller):
         edges = np.linspace(0, width_px, COLUMNS + 1)
         mid = np.arctan((width_px / 2.0 - (edges[:-1] + edges[1:]) / 2.0)
                         / self._focal_px(width_px))  # left positive
-        reach = math.atan(c.return_lateral_mps / max(c.cruise_mps, 0.2)) \
+        reach = math.atan(c.return_lateral_mps / max(self._speed_mps(), 0.2)) \
             + math.atan(c.footprint_m / 2.0)
         toward = -1.0 if self.y_m > 0 else 1.0  # the course's side
         band = (mid * toward >= 0.0) & (mid * toward <= reach)
@@ -369,7 +383,8 @@ class GapController(Controller):
             self._clear_since = None
             self._target_y = None
             self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
-            return self._out(Command.FORWARD, Velocity(c.cruise_mps))
+            self._probe_until = t_s + PROBE_S  # blind along the new heading: slowly at first
+            return self._out(Command.FORWARD, Velocity(self._speed_mps()))
         limit = math.radians(c.scan_max_deg)
         if self._scan_dir == 0.0:
             self._scan_dir = 1.0 if self.y_m <= 0 else -1.0  # toward the course first
