@@ -140,18 +140,28 @@ def check_stress(args: argparse.Namespace, cfg, mode) -> None:  # type: ignore[n
     for name, base in copies:
         rep = evaluate_collision([base / d for d in DATASETS], cfg, mode, fps=args.fps,
                                  progress=True, clear_s=args.clear_s, gap=args.gap, onsets=False)
+        rep.close()  # its plots are not written: one row of the table is all it gives
         o = rep.overall
-        data[name] = {k: o[k] for k in ("events", "warned", "lead_s_median", "false_alarm_rate",
-                                        "f1")}
+        keys = ("events", "warned", "warned_onset_clear", "lead_s_median", "false_alarm_rate",
+                "f1")
+        data[name] = {k: o[k] for k in keys}
+        data[name]["sequences"] = {  # which approach broke, and how
+            seq: {k: d.get(k) for k in ("events", "warned", "warning_onset_clear", "late",
+                                        "lead_s", "false_alarm_rate", "f1")}
+            for seq, d in rep.data["sequences"].items()}
         lead, fa, f1 = o["lead_s_median"], o["false_alarm_rate"], o["f1"]
-        rows.append([name, f"{o['warned']} of {o['events']}",
+        rows.append([name, f"{o['warned']} of {o['events']}", str(o["warned_onset_clear"]),
                      "missed" if lead is None else f"{lead:.1f}",
                      "-" if fa is None else f"{fa:.1%}", "-" if f1 is None else f"{f1:.3f}"])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "stress.json").write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     print(f"\nThe copies of {root} (pooled, {args.fps:g} fps)\n"
-          + table(["copy", "warned", "median lead s", "false alarms", "F1"], rows) + "\n")
+          + table(["copy", "warned", "of them on since clear", "median lead s", "false alarms",
+                   "F1"], rows)
+          + f"\n('on since clear': the warning's alarm came on on a clear frame, more than "
+          f"{args.clear_s:g} s before contact: a long lead, or a false alarm still on at contact, "
+          "as the false alarms tell)\n")
 
 
 def check_bottle(cfg, mode) -> tuple[bool, str]:  # type: ignore[no-untyped-def]

@@ -246,3 +246,21 @@ def test_the_cli_pools_several_folders_with_its_options(tmp_path, write_sequence
     assert data["sequences"]["ds1/a"]["clear_frames"] == 3
     assert "What a pilot needs (5 fps" in capsys.readouterr().out
     assert not (out / "onsets").exists()
+
+
+def test_a_report_read_for_its_data_only_closes_its_figures(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from looming.eval.common import Report, new_figure
+
+    open_before = len(plt.get_fignums())
+    reports = []
+    for k in range(3):  # as issue11_check --stress builds one report per copy, writes none
+        rep = Report("collision", "Collision")
+        fig, _ = new_figure()
+        rep.plot(f"p{k}.png", fig)
+        reports.append(rep)
+    assert len(plt.get_fignums()) == open_before + 3
+    for rep in reports:
+        rep.close()
+    assert len(plt.get_fignums()) == open_before and all(not r.plots for r in reports)

@@ -84,6 +84,11 @@ def test_stress_scores_each_copy_in_one_table_and_writes_it(monkeypatch, tmp_pat
     got = json.loads((tmp_path / "out" / "stress.json").read_text())
     assert list(got) == ["as recorded", "mirror"]
     assert got["mirror"]["events"] == 2 and got["mirror"]["false_alarm_rate"] is None
+    # a false alarm still on at contact counts as warned: the table says how many were
+    assert got["mirror"]["warned_onset_clear"] <= got["mirror"]["warned"]
+    seqs = got["mirror"]["sequences"]  # and which sequence broke
+    assert len(seqs) == 2 and all(
+        set(d) >= {"warned", "warning_onset_clear", "lead_s", "f1"} for d in seqs.values())
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
     assert [r.split("|")[1].strip() for r in rows[1:]] == ["as recorded", "mirror"]  # after the header
 

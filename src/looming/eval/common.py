@@ -203,6 +203,15 @@ class Report:
         """How the evaluation ended: ``complete``, or the stop signal (``SIGINT``, ...)."""
         return str(self.data.get("ended", "complete"))
 
+    def close(self) -> None:
+        """Close the plots' figures without writing them (a report read for its data only;
+        :meth:`write` closes them itself). pyplot keeps every figure open until closed."""
+        import matplotlib.pyplot as plt
+
+        for _, fig in self.plots:
+            plt.close(fig)
+        self.plots.clear()
+
     def write(self, out_dir: str | Path) -> list[Path]:
         """Write ``<name>.json``, ``<name>.md`` and the plots into ``out_dir``; return the paths.
         Each file is replaced whole (a reader never sees a part of it)."""
