@@ -191,13 +191,19 @@ def test_no_gap_back_toward_what_the_last_avoidance_passed_until_it_is_behind() 
     assert fresh.decide(sector_threat(ahead, W, cfg), ahead, W, 0.0).command is Command.RIGHT
 
 
-
-def test_the_slide_back_waits_for_what_the_space_stage_sees_on_its_way() -> None:
+def _past_a_tree(x0: int, x1: int) -> tuple[DecisionConfig, GapController]:
+    """A gaps controller that went round a tree seen between columns x0 and x1 and flew on
+    past it for 5 s (the slide back to the course is due)."""
     cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4,
                          ttc_threat_s=2.0)
     c = GapController(cfg)
-    _fly(c, [_ob(300, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)  # left round a tree
+    _fly(c, [_ob(x0, x1, 1.0, ttc_s=2.0)], 0.0, 0.3)
     _fly(c, [], 0.3, 5.0)
+    return cfg, c
+
+
+def test_the_slide_back_waits_for_what_the_space_stage_sees_on_its_way() -> None:
+    cfg, c = _past_a_tree(300, 380)  # left round a tree
     assert c.y_m > 0.5  # left of the course, past the tree: the slide back goes right
     # a tree 1.5 s ahead, right of the centre (off the course, so no threat of its own) and
     # within the slide's reach: the slide waits; on the far left it does not
@@ -231,11 +237,7 @@ def test_a_scan_turns_within_scan_max_deg_of_the_course_wherever_it_starts() -> 
 def test_the_slide_back_waits_for_a_group_of_points_beside_the_course() -> None:
     # a low crate left of the course: below the space stage's strips, seen only as a group of
     # tracked points, off the course (the decision gives it no threat) and expanding
-    cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4,
-                         ttc_threat_s=2.0)
-    c = GapController(cfg)
-    _fly(c, [_ob(260, 340, 1.0, ttc_s=2.0)], 0.0, 0.3)  # right round a tree
-    _fly(c, [], 0.3, 5.0)
+    cfg, c = _past_a_tree(260, 340)  # right round a tree
     assert c.y_m < -0.5  # right of the course, past the tree: the slide back goes left
     crate = [Obstacle(bbox_px=(100, 220, 150, 120), centre_px=(175, 280), n_points=12,
                       approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
