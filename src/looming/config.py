@@ -387,6 +387,9 @@ class SpaceConfig:
                               unit="s", lo=0.05, hi=5.0)
     min_score: float = param(0.6, "a strip's match must score at least this (TM_CCOEFF_NORMED)",
                              lo=-1.0, hi=1.0)
+    rotation: str = param("auto", "the camera's rotation: auto = from the vehicle's attitude "
+                          "when frames carry it, else from the image; image = always from the "
+                          "image", choices=("auto", "image"))
 
 
 @dataclass

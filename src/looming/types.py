@@ -32,6 +32,28 @@ class Command(str, enum.Enum):
 
 
 @dataclass(frozen=True)
+class Attitude:
+    """The vehicle's attitude when a frame was taken, as its flight controller estimates it
+    (the camera fixed to the body): FLU, radians.
+
+    Attributes:
+        yaw_rad: heading, positive to the left (counter-clockwise from above).
+        pitch_rad: nose up positive.
+        roll_rad: left side up positive.
+    """
+
+    yaw_rad: float
+    pitch_rad: float = 0.0
+    roll_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("yaw_rad", "pitch_rad", "roll_rad"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f"Attitude.{name} must be finite, got {value!r}")
+
+
+@dataclass(frozen=True)
 class Velocity:
     """A body-frame (FLU) velocity set-point.
 

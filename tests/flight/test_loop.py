@@ -200,3 +200,34 @@ def test_a_frame_of_a_size_looming_does_not_take_hovers_then_lands(shape, why) -
     f = summary["flight"]
     assert f["refused_frames"] == len(refused) and f["refused"].startswith("scheduled: frame 15 is")
     assert why in f["refused"] and why in f["land_reason"] and why in refused[0].record["refused"]
+
+
+def test_each_frame_reaches_the_pipeline_with_the_vehicles_attitude_then() -> None:
+    loop, vehicle, _ = make(max_s=2.0)
+    seen: list[tuple[object, object]] = []
+    process = loop.pipeline.process
+
+    def spy(image, t_s, frame, attitude=None):  # type: ignore[no-untyped-def]
+        seen.append((attitude, vehicle.attitude_at(t_s)))  # the pose kept at the frame's time
+        return process(image, t_s, frame, attitude)
+
+    loop.pipeline.process = spy  # type: ignore[method-assign]
+    loop.run()
+    assert len(seen) > 20
+    assert all(got is not None and got == kept for got, kept in seen)
+    assert len({got.pitch_rad for got, _ in seen}) > 5  # type: ignore[union-attr]  # it tilts to fly
+
+
+def test_no_attitude_without_telemetry_and_a_failing_estimate_is_none(caplog) -> None:  # type: ignore[no-untyped-def]
+    loop, vehicle, events = make(max_s=1.0)
+    vehicle.link_ok = False
+    assert vehicle.attitude_at(0.5) is None
+
+    def broken(t_s: float) -> None:
+        raise OSError("telemetry socket closed")
+
+    vehicle.link_ok = True
+    vehicle.attitude_at = broken  # type: ignore[method-assign, assignment]
+    loop.run()
+    assert events and all(e.result is not None for e in events)  # the frames were still seen
+    assert "no attitude for frame" in caplog.text

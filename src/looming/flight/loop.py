@@ -60,7 +60,7 @@ from looming.outputs import JsonlWriter, prepare_dir, write_json
 from looming.sources.base import Frame, Source, size_problem
 from looming.sources.mailbox import LatestFrame
 from looming.stats import RunStats
-from looming.types import Command, ControlOutput, FrameResult, Velocity
+from looming.types import Attitude, Command, ControlOutput, FrameResult, Velocity
 from looming.vehicles.base import Vehicle
 
 log = logging.getLogger(__name__)
@@ -94,7 +94,8 @@ class Perception(Protocol):
 
     mode: Mode
 
-    def process(self, image: np.ndarray, t_s: float, frame: int) -> FrameResult: ...
+    def process(self, image: np.ndarray, t_s: float, frame: int,
+                attitude: Attitude | None = None) -> FrameResult: ...
 
 
 @runtime_checkable
@@ -404,6 +405,17 @@ class FlightLoop:
                                              "refused": problem, "sent": _sent_json(safe, sent)},
                    error=reason, skipped="refused")
 
+    def _attitude(self, frame: Frame) -> Attitude | None:
+        """The vehicle's attitude when ``frame`` was taken, if it reports one (its failure is
+        no attitude: the pipeline then takes the rotation from the image)."""
+        if self.vehicle is None:
+            return None
+        try:
+            return self.vehicle.attitude_at(frame.t_s)
+        except Exception as exc:  # noqa: BLE001 - a telemetry fault is not a perception fault
+            log.warning("no attitude for frame %d: %s", frame.index, exc)
+            return None
+
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""
         if not self._started:  # wait_first_frame: the flight starts now
@@ -441,7 +453,7 @@ class FlightLoop:
             return
         assert image is not None
         try:
-            result = self.pipeline.process(image, frame.t_s, frame.index)
+            result = self.pipeline.process(image, frame.t_s, frame.index, self._attitude(frame))
         except Exception as exc:
             if self._failing:  # the traceback once per run of failures, then one line each
                 log.error("the pipeline failed again on frame %d: %s", frame.index, exc)

@@ -29,6 +29,7 @@ from looming.errors import ConfigError
 
 if TYPE_CHECKING:
     from looming.config import Config
+    from looming.types import Attitude
 
 R = TypeVar("R")
 T = TypeVar("T")
@@ -47,6 +48,8 @@ class FrameState:
         next_points: ``(K, 2) float32`` the points this frame hands to the next frame's tracking,
             px (set by the stages that find them).
         next_ids: ``(K,) int64`` their track ids.
+        attitude: the vehicle's attitude when the frame was taken, ``None`` when the source
+            does not know it (a video, a bag without it).
     """
 
     grey: np.ndarray
@@ -56,6 +59,7 @@ class FrameState:
     results: dict[str, Any] = field(default_factory=dict)
     next_points: np.ndarray = field(default_factory=lambda: np.empty((0, 2), np.float32))
     next_ids: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    attitude: Attitude | None = None
 
     @property
     def width_px(self) -> int:

@@ -37,7 +37,7 @@ from looming.perception.foreground import Foreground, ForegroundResult
 from looming.perception.proximity import Proximity
 from looming.perception.space import Space
 from looming.perception.tracking import Tracking, TrackingResult
-from looming.types import Cluster, FrameResult
+from looming.types import Attitude, Cluster, FrameResult
 
 log = logging.getLogger(__name__)
 
@@ -200,8 +200,11 @@ class Pipeline:
         self._shape = shape
         return True
 
-    def process(self, image: np.ndarray, t_s: float, frame: int | None = None) -> FrameResult:
-        """Run every stage on one frame (BGR or grey, ``uint8``) taken at ``t_s`` seconds."""
+    def process(self, image: np.ndarray, t_s: float, frame: int | None = None,
+                attitude: Attitude | None = None) -> FrameResult:
+        """Run every stage on one frame (BGR or grey, ``uint8``) taken at ``t_s`` seconds, with
+        the vehicle's ``attitude`` then when it is known (the space stage takes the camera's
+        rotation from it)."""
         timings: dict[str, float] = {}
         t_start = time.perf_counter()
         full = to_grey(image)
@@ -214,7 +217,8 @@ class Pipeline:
             self._gain = asked
         grey = brightened(grey, self._gain)
         last = self._last
-        state = FrameState(grey, t_s, (t_s - last.t_s) if last is not None else 0.0, last)
+        state = FrameState(grey, t_s, (t_s - last.t_s) if last is not None else 0.0, last,
+                           attitude=attitude)
         t0 = time.perf_counter()
         for slot in self.stages:
             stage = slot.stage

@@ -14,8 +14,11 @@ This stage cuts the frame above the ground (rows 0 to ``bottom``) into ``columns
 strips, each of ``rows`` cells (a cell near the horizon holds a low hedge's top edge without
 the tree line far behind it), and matches each cell against the frame ``baseline_s`` earlier, enlarged about the FOE (the
 image centre) by each scale from 1 to :data:`SCALE_MAX` (normalised cross-correlation, thesis
-Alg. 3, at half resolution), after taking out the camera's rotation (the median displacement of
-the points tracked over the baseline, as the course stage does). Each cell with enough
+Alg. 3, at half resolution), after taking out the camera's rotation: from the vehicle's
+attitude when the frames carry it (:func:`attitude_shift`; the simulator's flights, a flight
+controller's estimate), else from the image (a growth and a shift fitted to the slower half of
+the points tracked over the baseline, or the phase correlation of the frame's upper part when
+few are tracked). Each cell with enough
 contrast that matches some scale (``min_score``) becomes one obstacle, ``kind = "column"``,
 with its scale, score and time to contact (a cell not measured is left out: unknown, not free);
 it is **on the course** when the depth it measured (``tau`` times the speed) puts its nearest
@@ -47,7 +50,7 @@ from looming.perception.base import FrameState, Stage
 from looming.perception.decision import DecisionResult
 from looming.perception.proximity import TrackHistory, refine
 from looming.perception.tracking import TrackingResult
-from looming.types import Obstacle
+from looming.types import Attitude, Obstacle
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -86,6 +89,21 @@ LAG_S = 0.3
 STEADY = 0.15
 
 
+def attitude_shift(then: Attitude, now: Attitude, focal_px: float) -> tuple[float, float]:
+    """The image shift, px, of the camera's rotation between two attitudes of the body it is
+    fixed to: a turn to the left moves the scene right by ``f tan(dyaw)``, the nose coming up
+    moves it down by ``f tan(dpitch)`` (at the image centre; a roll is left in).
+
+    Args:
+        then: the attitude when the baseline frame was taken.
+        now: the attitude now.
+        focal_px: the focal length, px.
+    """
+    dyaw = math.remainder(now.yaw_rad - then.yaw_rad, 2.0 * math.pi)
+    dpitch = now.pitch_rad - then.pitch_rad
+    return focal_px * math.tan(dyaw), focal_px * math.tan(dpitch)
+
+
 @dataclass(frozen=True)
 class SpaceResult:
     """The space stage's result.
@@ -111,7 +129,7 @@ class Space(Stage[SpaceResult]):
         self.hfov_deg = hfov_deg
         self.expansion = expansion
         self.scales = np.round(np.arange(1.0, SCALE_MAX + 1e-9, SCALE_STEP), 4)
-        self._frames: deque[tuple[float, np.ndarray]] = deque()
+        self._frames: deque[tuple[float, np.ndarray, Attitude | None]] = deque()
         self._sent: deque[tuple[float, float, float]] = deque()  # (t, vx, vy) commanded
         self.tracks = TrackHistory(cfg.baseline_s)
         self._hann: np.ndarray | None = None
@@ -139,7 +157,7 @@ class Space(Stage[SpaceResult]):
         tracks = frame.get("tracking", TrackingResult)
         self.tracks.push(t, tracks.ids, tracks.points)
         small = cv2.resize(grey, None, fx=RESOLUTION, fy=RESOLUTION, interpolation=cv2.INTER_AREA)
-        self._frames.append((t, small))
+        self._frames.append((t, small, frame.attitude))
         while len(self._frames) > 2 and self._frames[1][0] <= t - self.cfg.baseline_s - 1e-9:
             self._frames.popleft()
         # the motion since the baseline: the velocity the decision sent after each frame
@@ -158,15 +176,15 @@ class Space(Stage[SpaceResult]):
             self._hann = cv2.createHanningWindow((cols, rows), cv2.CV_32F)
         return self._hann
 
-    def _baseline(self, t: float) -> tuple[float, np.ndarray] | None:
+    def _baseline(self, t: float) -> tuple[float, np.ndarray, Attitude | None] | None:
         older = list(self._frames)[:-1]
         if not older:
             return None
         target = t - self.cfg.baseline_s
-        tb, img = min(older, key=lambda f: abs(f[0] - target))
+        tb, img, att = min(older, key=lambda f: abs(f[0] - target))
         if abs(tb - target) > BASELINE_TOLERANCE * self.cfg.baseline_s:
             return None
-        return tb, img
+        return tb, img, att
 
     def _shift(self, t_base: float, tracks: TrackingResult, foe: tuple[float, float]
                ) -> tuple[float, float] | None:
@@ -201,7 +219,7 @@ class Space(Stage[SpaceResult]):
         base = self._baseline(t)
         if base is None or self._t0 is None or t - self._t0 < START_S:
             return ()
-        tb, prev = base
+        tb, prev, att_then = base
         dt = t - tb
         # the direction of travel over the baseline: the FOE (straight ahead before any command)
         sent = np.asarray([c[1:] for c in self._sent]) if self._sent else np.asarray(
@@ -211,7 +229,7 @@ class Space(Stage[SpaceResult]):
         if (vx < MIN_FORWARD * cruise or abs(vy) > vx
                 or float(np.abs(sent - sent.mean(axis=0)).max()) > STEADY * cruise):
             return ()  # sideways, hovering or changing: the image expands about no point
-        now = self._frames[-1][1]
+        now, att_now = self._frames[-1][1], self._frames[-1][2]
         h, w = shape
         r = RESOLUTION
         focal = (w / 2.0) / math.tan(math.radians(self.hfov_deg) / 2.0)
@@ -221,7 +239,10 @@ class Space(Stage[SpaceResult]):
         n = self.cfg.columns
         edges = np.linspace(0, sw, n + 1).round().astype(int)
         fx, fy = foe_x * r, sh / 2.0  # the FOE at half resolution
-        shift = self._shift(tb, tracks, (foe_x, h / 2.0))
+        if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
+            shift = attitude_shift(att_then, att_now, focal)
+        else:
+            shift = self._shift(tb, tracks, (foe_x, h / 2.0))
         if shift is not None:
             sx, sy = shift[0] * r, shift[1] * r
         else:  # too few tracks: the shift of the upper part of the frame (mostly far)

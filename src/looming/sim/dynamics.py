@@ -18,7 +18,7 @@ import numpy as np
 from looming.errors import LoomingError
 from looming.sim.faults import Faults
 from looming.sim.scenario import DroneSpec
-from looming.types import Velocity
+from looming.types import Attitude, Velocity
 from looming.vehicles.base import Vehicle, VehicleState
 
 
@@ -192,6 +192,15 @@ class SimVehicle(Vehicle):
 
     def state(self) -> VehicleState:
         return VehicleState(link_ok=self.link_ok, flying=self.dyn.state.z > 0.0, mode="sim")
+
+    def attitude_at(self, t_s: float) -> Attitude | None:
+        """The body's attitude at ``t_s`` (the pose kept nearest before it), as a flight
+        controller's estimate would give it: the camera mount's vibration is not in it;
+        ``None`` while the link is down (no telemetry)."""
+        if not self.link_ok:
+            return None
+        _, _, _, yaw, pitch, roll = self.pose_at(t_s)
+        return Attitude(yaw, pitch, roll)
 
     def step(self, t_s: float) -> DroneState:
         """Advance the physics one step, to ``t_s``."""

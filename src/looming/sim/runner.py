@@ -26,7 +26,7 @@ from looming.sim.faults import Faults, InjectedFault
 from looming.sim.render import Renderer
 from looming.sim.scenario import Scenario, load, randomize
 from looming.sim.world import World
-from looming.types import Command, ControlOutput, FrameResult, Threat, Velocity
+from looming.types import Attitude, Command, ControlOutput, FrameResult, Threat, Velocity
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +68,8 @@ class _Scripted:
     def __init__(self, script: Script) -> None:
         self.script = script
 
-    def process(self, image: np.ndarray, t_s: float, frame: int) -> FrameResult:
+    def process(self, image: np.ndarray, t_s: float, frame: int,
+                attitude: Attitude | None = None) -> FrameResult:
         empty = np.zeros((0, 2), np.float32)
         velocity = self.script(image, t_s)
         return FrameResult(frame, t_s, None, empty, empty, np.zeros(0, bool), empty, (), (),
@@ -83,10 +84,11 @@ class _FaultyPipeline:
         self.pipeline, self.faults, self.clock = pipeline, faults, clock
         self.mode = pipeline.mode
 
-    def process(self, image: np.ndarray, t_s: float, frame: int) -> FrameResult:
+    def process(self, image: np.ndarray, t_s: float, frame: int,
+                attitude: Attitude | None = None) -> FrameResult:
         if self.faults.active("pipeline", self.clock.now()):
             raise InjectedFault(f"injected pipeline fault at t={self.clock.now():.3f} s")
-        return self.pipeline.process(image, t_s, frame)
+        return self.pipeline.process(image, t_s, frame, attitude)
 
 
 def fly(scenario: Scenario, run_index: int = 0, seed: int | None = None,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from looming.sources.base import Source
-from looming.types import Obstacle, Velocity
+from looming.types import Attitude, Obstacle, Velocity
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,12 @@ class Vehicle(abc.ABC):
     @abc.abstractmethod
     def state(self) -> VehicleState:
         """The vehicle's last known state and link health."""
+
+    def attitude_at(self, t_s: float) -> Attitude | None:
+        """The attitude the vehicle estimated at ``t_s`` (the loop's clock), or ``None`` when it
+        reports none or none that recent; the pipeline then takes the camera's rotation from
+        the image alone. Default: ``None``."""
+        return None
 
     def video_source(self) -> Source | None:
         """The vehicle's own camera as a live :class:`~looming.sources.base.Source` (BGR
