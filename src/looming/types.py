@@ -52,6 +52,15 @@ class Attitude:
             if not math.isfinite(value):
                 raise ValueError(f"Attitude.{name} must be finite, got {value!r}")
 
+    def image_shift(self, later: Attitude, focal_px: float) -> tuple[float, float]:
+        """The image shift, px, of the camera's rotation from this attitude to ``later`` (the
+        camera fixed to the body): a turn to the left moves the scene right by
+        ``f tan(dyaw)``, the nose coming up moves it down by ``f tan(dpitch)`` (at the image
+        centre; a roll is left in)."""
+        dyaw = math.remainder(later.yaw_rad - self.yaw_rad, 2.0 * math.pi)
+        return (focal_px * math.tan(dyaw),
+                focal_px * math.tan(later.pitch_rad - self.pitch_rad))
+
 
 @dataclass(frozen=True)
 class Velocity:

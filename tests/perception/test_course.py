@@ -4,10 +4,11 @@ import cv2
 import numpy as np
 import pytest
 
-from looming import Command, Pipeline
+from looming import Command, Config, Pipeline
 from looming.config import load_toml
 from looming.perception.course import contains
-from looming.sources.synthetic import ApproachScene, texture
+from looming.sources.synthetic import ApproachScene, texture, turning_approach
+from looming.types import Attitude
 
 W, H, FPS = 320, 240, 15.0
 
@@ -274,3 +275,25 @@ def test_the_stage_reads_a_frame_twice_as_large_the_same_way():
     assert len(ttc[1]) > 20 and len(ttc[2]) > 20
     assert abs(float(np.median(ttc[2])) - float(np.median(ttc[1]))) < 0.1
     assert abs(float(np.median(ttc[2])) - 1.0) < 0.25
+
+
+def test_the_window_ahead_takes_the_rotation_from_the_attitude_the_frames_carry() -> None:
+    def errors(cfg: Config, attitude_of) -> list[float]:  # type: ignore[no-untyped-def]
+        pipe = Pipeline(cfg)
+        out = []
+        for img, t, z, att in turning_approach(yaw_rate_radps=0.3):
+            r = pipe.process(img, t, attitude=attitude_of(att))
+            out += [abs(ob.ttc_s - z) / z for ob in r.obstacles
+                    if ob.kind == "ahead" and t >= 1.0 and math.isfinite(ob.ttc_s)]
+        return out
+
+    cfg = Config()
+    cfg.course.foe = "centre"  # a turn in front of a plane leaves the essential matrix loose
+    right = errors(cfg, lambda att: att)
+    assert len(right) >= 20 and float(np.median(right)) < 0.2
+    # told that the body does not turn, the window is matched where the turn is not taken out
+    wrong = errors(cfg, lambda att: Attitude(0.0))
+    assert len(wrong) < len(right) / 2 or float(np.median(wrong)) > 2 * float(np.median(right))
+    cfg.course.rotation = "image"  # the tracked points' median, whatever the attitude says
+    image = errors(cfg, lambda att: Attitude(0.0))
+    assert len(image) >= 20 and float(np.median(image)) < 0.2

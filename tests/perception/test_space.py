@@ -8,8 +8,7 @@ import pytest
 
 from looming import Config, Pipeline
 from looming.config import load_toml
-from looming.perception.space import attitude_shift
-from looming.sources.synthetic import texture
+from looming.sources.synthetic import texture, turning_approach
 from looming.types import Attitude
 
 W, H, FPS = 320, 240, 15.0
@@ -109,22 +108,6 @@ def test_moving_sideways_nothing_is_measured() -> None:
     assert sideways and all(counts[i] == 0 for i in sideways)
 
 
-def _turning_flight(yaw_rate_radps: float, n: int = 40, z0_m: float = 8.0):
-    """The camera of :func:`_flight` turning left as it flies: the scene also moves right by
-    ``f tan(yaw)`` (90 degrees across: ``f = W / 2``); the attitude the body reports with it."""
-    wall = texture((H * 2, W * 2), seed=3, blob_px=8.0)
-    f = W / 2.0
-    for i in range(n):
-        t = i / FPS
-        z = z0_m - t
-        s, yaw = z0_m / z, yaw_rate_radps * t
-        m = np.array([[s, 0, W / 2 - s * W + f * math.tan(yaw)], [0, s, H / 2 - s * H]],
-                     np.float32)
-        img = cv2.warpAffine(wall, m, (W, H), flags=cv2.INTER_LINEAR,
-                             borderMode=cv2.BORDER_REFLECT)
-        yield img, t, z, Attitude(yaw)
-
-
 def _ttc_errors(cfg: Config, frames, attitude_of) -> list[float]:
     pipe = Pipeline(cfg)
     errors = []
@@ -137,16 +120,16 @@ def _ttc_errors(cfg: Config, frames, attitude_of) -> list[float]:
 
 
 def test_attitude_shift_is_the_scene_moving_against_the_turn() -> None:
-    sx, sy = attitude_shift(Attitude(0.0), Attitude(0.1, 0.02), 160.0)
+    sx, sy = Attitude(0.0).image_shift(Attitude(0.1, 0.02), 160.0)
     assert sx == pytest.approx(160.0 * math.tan(0.1)) and sy == pytest.approx(160.0 * math.tan(0.02))
     # across +-pi the turn is the short way round
-    sx, _ = attitude_shift(Attitude(math.pi - 0.05), Attitude(-math.pi + 0.05), 160.0)
+    sx, _ = Attitude(math.pi - 0.05).image_shift(Attitude(-math.pi + 0.05), 160.0)
     assert sx == pytest.approx(160.0 * math.tan(0.1))
 
 
 def test_the_rotation_is_taken_from_the_attitude_the_frames_carry() -> None:
     cfg = _config(columns=8, bottom=1.0)
-    frames = list(_turning_flight(0.1))
+    frames = list(turning_approach(W, H, FPS))
     right = _ttc_errors(cfg, frames, lambda att: att)
     assert len(right) >= 8 * 20 and float(np.median(right)) < 0.25
     # told that the body does not turn, the stage believes it: the cells match at the wrong

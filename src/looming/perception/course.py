@@ -28,7 +28,10 @@ the vehicle passes it, however short its time to contact. This stage
   ahead expands as a whole while its points vanish. The camera's rotation (yaw, pitch,
   handlebar vibration) shifts the whole image and carries no depth: the baseline window is
   taken where the median of the tracked points' displacements over the baseline puts it
-  (translation flow is symmetric about the FOE, so the median is the rotation's shift).
+  (translation flow is symmetric about the FOE, so the median is the rotation's shift), or,
+  when the frames carry the vehicle's attitude (``rotation = "auto"``: the simulator's
+  flights), where the attitude's change puts it (one near object beside the way holds most of
+  the tracked points and drags their median).
 
 The window ahead is passed on as one more obstacle, ``kind = "ahead"``, on the course.
 """
@@ -48,7 +51,7 @@ from looming.config import CourseConfig
 from looming.perception.base import FrameState, Stage
 from looming.perception.proximity import ProximityResult, TrackHistory, match_scales, refine
 from looming.perception.tracking import TrackingResult
-from looming.types import Obstacle
+from looming.types import Attitude, Obstacle
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -156,7 +159,7 @@ class Course(Stage[CourseResult]):
         self.expansion = expansion
         self.speed_mps = speed_mps
         self.scales = np.round(np.arange(1.0, SCALE_MAX + 1e-9, SCALE_STEP), 4)
-        self._frames: deque[tuple[float, np.ndarray]] = deque()
+        self._frames: deque[tuple[float, np.ndarray, Attitude | None]] = deque()
         self.tracks = TrackHistory(cfg.baseline_s)
         self._foes: deque[tuple[float, float, float]] = deque()  # (t, x, y) measured FOEs
         self._foe_at = -math.inf
@@ -195,7 +198,7 @@ class Course(Stage[CourseResult]):
         tracks = frame.get("tracking", TrackingResult)
         self.tracks.push(t, tracks.ids, tracks.points)
         small, k = reduced(grey)  # the stage's images: the same at every frame size
-        self._frames.append((t, small))
+        self._frames.append((t, small, frame.attitude))
         while len(self._frames) > 2 and self._frames[1][0] <= t - self.cfg.baseline_s - 1e-9:
             self._frames.popleft()
         h, w = grey.shape[:2]
@@ -339,18 +342,20 @@ class Course(Stage[CourseResult]):
         c = np.linalg.solve(np.eye(2) - m[:, :2], m[:, 2])
         return float(c[0]), float(c[1])
 
-    def _baseline(self, t: float, span_s: float | None = None) -> tuple[float, np.ndarray] | None:
-        """The stored frame closest to ``span_s`` (default ``baseline_s``) before ``t``, or
-        ``None`` when none lies within BASELINE_TOLERANCE of that span."""
+    def _baseline(self, t: float, span_s: float | None = None
+                  ) -> tuple[float, np.ndarray, Attitude | None] | None:
+        """The stored frame closest to ``span_s`` (default ``baseline_s``) before ``t`` (its
+        time, image and attitude), or ``None`` when none lies within BASELINE_TOLERANCE of
+        that span."""
         span = self.cfg.baseline_s if span_s is None else span_s
         older = list(self._frames)[:-1]
         if not older:
             return None
         target = t - span
-        tb, grey = min(older, key=lambda f: abs(f[0] - target))
+        tb, grey, att = min(older, key=lambda f: abs(f[0] - target))
         if abs(tb - target) > BASELINE_TOLERANCE * span:
             return None
-        return tb, grey
+        return tb, grey, att
 
     def _shift(self, t_base: float, tracks: TrackingResult) -> tuple[float, float]:
         """The rotation's image shift from the baseline to now: the median displacement of the
@@ -430,7 +435,7 @@ class Course(Stage[CourseResult]):
         base = self._baseline(t)
         if base is None:
             return None
-        tb, prev = base
+        tb, prev, att_then = base
         dt = t - tb
         h, w = grey.shape[:2]
         bw = max(16, int(round(w * self.cfg.window_fraction)))
@@ -438,8 +443,12 @@ class Course(Stage[CourseResult]):
         x0 = int(round(min(max(0.0, foe[0] - bw / 2.0), w - bw)))
         y0 = int(round(min(max(0.0, foe[1] - bh / 2.0), h - bh)))
         box = (x0, y0, bw, bh)
-        sx, sy = self._shift(tb, tracks)
-        sx, sy = sx * k, sy * k  # the tracks are in the input's pixels
+        att_now = self._frames[-1][2]
+        if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
+            sx, sy = att_then.image_shift(att_now, self.focal_px(w))
+        else:
+            sx, sy = self._shift(tb, tracks)
+            sx, sy = sx * k, sy * k  # the tracks are in the input's pixels
         centre = (x0 + bw / 2.0, y0 + bh / 2.0)
         self._t, self._box_y = t, y0
         if self._started_at is None:

@@ -15,7 +15,7 @@ strips, each of ``rows`` cells (a cell near the horizon holds a low hedge's top 
 the tree line far behind it), and matches each cell against the frame ``baseline_s`` earlier, enlarged about the FOE (the
 image centre) by each scale from 1 to :data:`SCALE_MAX` (normalised cross-correlation, thesis
 Alg. 3, at half resolution), after taking out the camera's rotation: from the vehicle's
-attitude when the frames carry it (:func:`attitude_shift`; the simulator's flights, a flight
+attitude when the frames carry it (:meth:`~looming.types.Attitude.image_shift`; the simulator's flights, a flight
 controller's estimate), else from the image (a growth and a shift fitted to the slower half of
 the points tracked over the baseline, or the phase correlation of the frame's upper part when
 few are tracked). Each cell with enough
@@ -87,21 +87,6 @@ MIN_FORWARD = 0.3
 #: changing its motion expands about no single point.
 LAG_S = 0.3
 STEADY = 0.15
-
-
-def attitude_shift(then: Attitude, now: Attitude, focal_px: float) -> tuple[float, float]:
-    """The image shift, px, of the camera's rotation between two attitudes of the body it is
-    fixed to: a turn to the left moves the scene right by ``f tan(dyaw)``, the nose coming up
-    moves it down by ``f tan(dpitch)`` (at the image centre; a roll is left in).
-
-    Args:
-        then: the attitude when the baseline frame was taken.
-        now: the attitude now.
-        focal_px: the focal length, px.
-    """
-    dyaw = math.remainder(now.yaw_rad - then.yaw_rad, 2.0 * math.pi)
-    dpitch = now.pitch_rad - then.pitch_rad
-    return focal_px * math.tan(dyaw), focal_px * math.tan(dpitch)
 
 
 @dataclass(frozen=True)
@@ -240,7 +225,7 @@ class Space(Stage[SpaceResult]):
         edges = np.linspace(0, sw, n + 1).round().astype(int)
         fx, fy = foe_x * r, sh / 2.0  # the FOE at half resolution
         if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
-            shift = attitude_shift(att_then, att_now, focal)
+            shift = att_then.image_shift(att_now, focal)
         else:
             shift = self._shift(tb, tracks, (foe_x, h / 2.0))
         if shift is not None:

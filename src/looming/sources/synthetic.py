@@ -1,4 +1,5 @@
-"""Synthetic test scenes made in code: a textured object coming at a static camera.
+"""Synthetic test scenes made in code: a textured object coming at a static camera (and a
+camera turning as it flies at a wall, :func:`turning_approach`).
 
 Used by the tests, the benchmarks and as a self-contained demo input. The object is a textured
 square at distance ``z0_m`` moving at ``speed_mps`` toward the camera; its image grows as
@@ -7,6 +8,7 @@ square at distance ``z0_m`` moving at ``speed_mps`` toward the camera; its image
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -14,6 +16,7 @@ import cv2
 import numpy as np
 
 from looming.sources.base import Frame, Source
+from looming.types import Attitude
 
 
 def texture(shape: tuple[int, int], seed: int, blob_px: float = 6.0, contrast: float = 1.0
@@ -107,3 +110,26 @@ def write_video(path: str, scene: ApproachScene) -> None:
             writer.write(img)
     finally:
         writer.release()
+
+
+def turning_approach(width: int = 320, height: int = 240, fps: float = 15.0, n_frames: int = 40,
+                     z0_m: float = 8.0, speed_mps: float = 1.0, yaw_rate_radps: float = 0.1,
+                     hfov_deg: float = 90.0, seed: int = 3
+                     ) -> Iterator[tuple[np.ndarray, float, float, Attitude]]:
+    """A camera flying at a textured wall ``z0_m`` away while it turns left: the image zooms
+    about the centre by ``z0 / z(t)`` and the scene moves right by ``f yaw(t)`` (so over a
+    short span by about ``f tan(dyaw)``, as a rotation moves the image's centre).
+
+    Yields ``(grey image, t_s, distance to the wall m, the body's attitude)``.
+    """
+    wall = texture((height * 2, width * 2), seed=seed, blob_px=8.0)
+    f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    for i in range(n_frames):
+        t = i / fps
+        z = z0_m - speed_mps * t
+        s, yaw = z0_m / z, yaw_rate_radps * t
+        m = np.array([[s, 0, width / 2 - s * width + f * yaw],
+                      [0, s, height / 2 - s * height]], np.float32)
+        img = cv2.warpAffine(wall, m, (width, height), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REFLECT)
+        yield img, t, z, Attitude(yaw)
