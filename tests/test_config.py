@@ -99,3 +99,11 @@ def test_every_parameter_description_is_one_short_line():
     for key, _default, _unit, _range, doc in describe():
         assert doc and "\n" not in doc, key
         assert len(doc) <= 140, f"{key}: {len(doc)} characters; the measurements go in docs/"
+
+
+def test_gaps_preset_is_the_defaults_with_the_gaps_controller_and_the_space_stage():
+    c, d = build("gaps"), build("course")
+    assert c.decision.strategy == "gaps" and c.space.enabled and c.course.ground_clear_m == 0.5
+    c.decision.strategy, c.space.enabled, c.course.ground_clear_m = (
+        d.decision.strategy, d.space.enabled, d.course.ground_clear_m)
+    assert c == d  # nothing else differs

@@ -371,9 +371,9 @@ class CourseConfig:
     ground_clear_m: float = param(0.0, "the window's lower half is ground only when the surface "
                                   "its growth implies at decision.cruise_mps is this far below "
                                   "(0 = any)", unit="m", lo=0.0, hi=10.0)
-    rotation: str = param("auto", "the window ahead's rotation: auto = from the vehicle's "
-                          "attitude when frames carry it, else the tracked points' median; image "
-                          "= always the points", choices=("auto", "image"))
+    rotation: str = param("auto", "the window's rotation: auto = from the vehicle's attitude "
+                          "when frames carry it, else the tracked points' median; image = the "
+                          "points", choices=("auto", "image"))
 
 
 @dataclass
