@@ -224,6 +224,7 @@ class Space(Stage[SpaceResult]):
         n = self.cfg.columns
         edges = np.linspace(0, sw, n + 1).round().astype(int)
         fx, fy = foe_x * r, sh / 2.0  # the FOE at half resolution
+        shift: tuple[float, float] | None
         if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
             shift = att_then.image_shift(att_now, focal)
         else:
