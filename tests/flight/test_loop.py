@@ -230,4 +230,4 @@ def test_no_attitude_without_telemetry_and_a_failing_estimate_is_none(caplog) ->
     vehicle.attitude_at = broken  # type: ignore[method-assign, assignment]
     loop.run()
     assert events and all(e.result is not None for e in events)  # the frames were still seen
-    assert "no attitude for frame" in caplog.text
+    assert caplog.text.count("no attitude from frame") == 1  # said once, not at every frame

@@ -235,6 +235,7 @@ class FlightLoop:
         self._last_image: np.ndarray | None = None
         self._last_stamp: float | None = None
         self._failing = False                   # the last processed frame raised
+        self._attitude_failing = False          # the vehicle's last attitude estimate raised
         self._arrivals: dict[int, float] = {}   # frame index -> clock time of arrival
         self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
@@ -411,10 +412,17 @@ class FlightLoop:
         if self.vehicle is None:
             return None
         try:
-            return self.vehicle.attitude_at(frame.t_s)
+            attitude = self.vehicle.attitude_at(frame.t_s)
         except Exception as exc:  # noqa: BLE001 - a telemetry fault is not a perception fault
-            log.warning("no attitude for frame %d: %s", frame.index, exc)
+            if not self._attitude_failing:  # once per run of failures, not at every frame
+                log.warning("no attitude from frame %d on (the rotation is taken from the "
+                            "image): %s", frame.index, exc)
+            self._attitude_failing = True
             return None
+        if self._attitude_failing:
+            log.info("the vehicle's attitude is back at frame %d", frame.index)
+        self._attitude_failing = False
+        return attitude
 
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""

@@ -203,8 +203,8 @@ class Pipeline:
     def process(self, image: np.ndarray, t_s: float, frame: int | None = None,
                 attitude: Attitude | None = None) -> FrameResult:
         """Run every stage on one frame (BGR or grey, ``uint8``) taken at ``t_s`` seconds, with
-        the vehicle's ``attitude`` then when it is known (the space stage takes the camera's
-        rotation from it)."""
+        the vehicle's ``attitude`` then when it is known (the window ahead and the space stage
+        take the camera's rotation from it)."""
         timings: dict[str, float] = {}
         t_start = time.perf_counter()
         full = to_grey(image)
