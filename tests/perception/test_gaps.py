@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
 from looming.config import Config, DecisionConfig, build
 from looming.perception.decision import Controller, make_controller, sector_threat
-from looming.perception.gaps import GapController, column_threat, free_runs, unknown_columns
+from looming.perception.gaps import (
+    RETURN_CLEAR_S,
+    GapController,
+    column_threat,
+    free_runs,
+    unknown_columns,
+)
 from looming.types import Command, Obstacle, Threat
 
 W = 640  # px, 90 degrees: f = 320 px
@@ -209,11 +216,27 @@ def test_the_slide_back_waits_for_what_the_space_stage_sees_on_its_way() -> None
     # within the slide's reach: the slide waits; on the far left it does not
     right = [_cell(360, 440, 100, 1.5)]
     assert c.decide(sector_threat(right, W, cfg), right, W, 5.0).velocity.vy_mps == 0.0
+    # once beside the drone the tree is out of view, and the slide still waits until the drone
+    # has flown past its depth (1.5 s at 1 m/s) and pass_depth_m (1 m), then goes
+    x_seen = c.x_m
+    outs = _fly(c, [], 5.0 + 1 / 15, 8.0)
+    xs_sliding = [i for i, o in enumerate(outs) if o.velocity.vy_mps < 0]
+    assert xs_sliding, "the slide back never began"
+    first = xs_sliding[0]
+    assert 2.5 - 0.2 <= (first + 1) / 15 * cfg.cruise_mps <= 2.5 + RETURN_CLEAR_S + 0.3
+    assert c.x_m > x_seen + 2.5
+    _, c = _past_a_tree(300, 380)
     left = [_cell(0, 80, 100, 1.5)]
     assert c.decide(sector_threat(left, W, cfg), left, W, 5.1).velocity.vy_mps < 0
     # ... nor for the tree when it is further than ttc_threat_s
+    _, c = _past_a_tree(300, 380)
     far = [_cell(360, 440, 100, 4.0)]
     assert c.decide(sector_threat(far, W, cfg), far, W, 5.2).velocity.vy_mps < 0
+    # ... nor for one far to the right, beyond where the slide back reaches at its depth
+    _, c = _past_a_tree(300, 380)
+    wide = [_cell(600, 640, 100, 1.9)]  # 41 degrees right, 1.9 m ahead: 1.6 m right
+    assert c.y_m + cfg.footprint_m < 1.9 * math.tan(math.atan(280 / 320))
+    assert c.decide(sector_threat(wide, W, cfg), wide, W, 5.2).velocity.vy_mps < 0
 
 
 def test_a_scan_turns_within_scan_max_deg_of_the_course_wherever_it_starts() -> None:
@@ -243,6 +266,7 @@ def test_the_slide_back_waits_for_a_group_of_points_beside_the_course() -> None:
                       approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
     assert c.decide(sector_threat(crate, W, cfg), crate, W, 5.0).velocity.vy_mps == 0.0
     # the same crate on the other side is no reason to wait
+    cfg, c = _past_a_tree(260, 340)
     right = [Obstacle(bbox_px=(460, 220, 150, 120), centre_px=(535, 280), n_points=12,
                       approaching=True, ttc_s=1.5, threat=0.0, on_course=False)]
     assert c.decide(sector_threat(right, W, cfg), right, W, 5.1).velocity.vy_mps > 0
@@ -267,3 +291,30 @@ def test_after_a_hover_and_turn_it_flies_on_slowly_until_the_stages_have_measure
     assert slow and all(v == pytest.approx(PROBE_FRACTION * cfg.cruise_mps) for v in slow)
     assert later and all(v == pytest.approx(cfg.cruise_mps) for v in later)
     assert all(o.command is Command.FORWARD for o in outs[go:])
+
+
+def test_a_group_of_points_beside_the_way_ahead_bounds_the_gap_it_reaches_into() -> None:
+    # the thesis's first car broadside 2.7 s ahead: the window ahead and the space stage's cells
+    # see its cabin across the centre (240-400 px); right of the cabin its boot is lower than
+    # the cells' middle, so they read the trees beyond (far); the corners tracked on the car
+    # reach to 510 px, approaching in 2.85 s, off the course (no threat of their own)
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
+    cabin = [_cell(x, x + 40, 100, 3.0, on_course=True) for x in range(240, 400, 40)]
+    cabin = [dataclasses.replace(o, threat=1.0) for o in cabin]
+    left = [_cell(x, x + 40, 100, 3.0) for x in range(0, 240, 40)]
+    far = [_cell(x, x + 40, 100, math.inf) for x in range(400, 640, 40)]
+    car = Obstacle(bbox_px=(0, 142, 510, 170), centre_px=(255, 227), n_points=50,
+                   approaching=True, ttc_s=2.85, threat=0.0, on_course=False)
+    seen = [*cabin, *left, *far]
+    c = GapController(cfg)
+    without = c.gap_shift(sector_threat(seen, W, cfg), seen, W)
+    assert without is not None and without < 0  # to the right, past the cabin's edge
+    with_car = c.gap_shift(sector_threat([*seen, car], W, cfg), [*seen, car], W)
+    assert with_car is not None
+    # past the corners' edge (510 px, 31 degrees right at 2.7 m: 1.6 m) with the footprint
+    edge_m = 2.7 * math.tan(math.atan((510 - W / 2) / 320.0))
+    assert with_car < -(edge_m + 0.5) < without
+    # a group further off than ttc_threat_s leaves the gap where the cells put it
+    later = dataclasses.replace(car, ttc_s=cfg.ttc_threat_s + 1.0)
+    assert c.gap_shift(sector_threat([*seen, later], W, cfg), [*seen, later], W) == \
+        pytest.approx(without)

@@ -28,6 +28,11 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   the slide's way, goes on steadily while that side stays
   under ``on_threshold``, and turns back to the course heading. Until then, what it passed is
   beside it: a new avoidance takes no gap back toward it, and a scan turns away from it first.
+  What it saw approaching within the slide's way is beside it later, out of view: the slide
+  waits until the vehicle has flown ``pass_depth_m`` beyond the depth its time to contact gave;
+* **what the cells miss**: flying straight, a group of tracked points off the course that will
+  be reached within ``ttc_threat_s`` blocks its columns in the gap search too (a car's boot,
+  lower than its cabin, fills too little of a space-stage cell to set its growth).
 """
 
 from __future__ import annotations
@@ -131,6 +136,9 @@ class GapController(Controller):
         self._v = Velocity()
         self._target_y: float | None = None  # the avoidance's target offset, m
         self._return_after_x = math.inf  # course return allowed once x passes this, m
+        # the slide back waits, too, until x passes what was seen approaching on the course's
+        # side within the slide's reach (it is beside the vehicle then, out of view), m
+        self._slide_after_x = -math.inf
         self._stop_since: float | None = None
         self._scan_dir = 0.0
         self._scanned = 0
@@ -171,6 +179,14 @@ class GapController(Controller):
         the obstacles' distance; 0 when the way ahead is free, ``None`` when no gap is seen."""
         c = self.cfg
         col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
+        if self.state is Command.FORWARD:
+            # flying straight, a group of tracked points off the course that will be reached
+            # within ttc_threat_s blocks its columns too: a car's low boot beyond its cabin,
+            # below the space stage's cells' middle, is seen by its corners (moving sideways,
+            # a group's growth tells no time to contact)
+            col = np.maximum(col, column_threat(obstacles, width_px,
+                                                ttc_threat_s=c.ttc_threat_s,
+                                                within_s=c.ttc_threat_s, kinds=("points",)))
         # a sector whose threat is more than its obstacles' (the lost-track cue) counts whole
         own = sector_threat(obstacles, width_px, c)
         extra = [t if t > o + 1e-6 else 0.0 for t, o in zip(
@@ -314,8 +330,11 @@ class GapController(Controller):
         looks free, and turn back to the course heading."""
         c = self.cfg
         vy = yaw_rate = 0.0
-        passed = self.x_m >= self._return_after_x
-        pass_ok = math.isinf(self._return_after_x) or passed
+        pass_ok = math.isinf(self._return_after_x) or self.x_m >= self._return_after_x
+        if abs(self.y_m) > 0.1:
+            self._slide_after_x = max(self._slide_after_x,
+                                      self._beside_course(obstacles, width_px))
+        passed = self.x_m >= max(self._return_after_x, self._slide_after_x)
         if pass_ok and abs(self.yaw_rad) > math.radians(2.0) and threat.centre < c.off_threshold:
             yaw_rate = -math.copysign(min(c.scan_yaw_rate_radps, 2.0 * abs(self.yaw_rad)),
                                       self.yaw_rad)
@@ -336,6 +355,37 @@ class GapController(Controller):
         else:
             self._returning = False
         return self._out(Command.FORWARD, Velocity(self._speed_mps(), vy, 0.0, yaw_rate))
+
+    def _beside_course(self, obstacles: Sequence[Obstacle], width_px: int) -> float:
+        """How far along x the slide back must wait for what is seen approaching between
+        the line of flight and the course: an obstacle off the course (a cell of the space
+        stage, a group of tracked points) reached within ``ttc_threat_s`` whose near edge,
+        at the depth its time to contact gives, lies within the slide's way (the offset from
+        the course and the footprint) is passed ``pass_depth_m`` beyond that depth; ``-inf``
+        when nothing is."""
+        c = self.cfg
+        if width_px <= 0:
+            return -math.inf
+        toward = -1.0 if self.y_m > 0 else 1.0  # the course's side, left positive
+        focal = self._focal_px(width_px)
+        reach = abs(self.y_m) + c.footprint_m
+        speed = max(self._speed_mps(), 0.2)
+        out = -math.inf
+        for ob in obstacles:
+            if (ob.kind not in ("column", "points") or not ob.approaching
+                    or not math.isfinite(ob.ttc_s) or not 0 < ob.ttc_s <= c.ttc_threat_s):
+                continue
+            x, _, w, _ = ob.bbox_px
+            # the box's bearings (left positive); its edge nearest the line of flight
+            a = math.atan((width_px / 2.0 - x) / focal)
+            b = math.atan((width_px / 2.0 - (x + w)) / focal)
+            lo, hi = min(a, b) * toward, max(a, b) * toward
+            if hi <= 0.0:
+                continue  # wholly on the other side
+            depth = ob.ttc_s * speed
+            if depth * math.tan(max(0.0, lo)) <= reach:
+                out = max(out, self.x_m + depth + c.pass_depth_m)
+        return out
 
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
         """Whether something stands in the way of the slide back: a column between straight
