@@ -70,7 +70,7 @@ def sector_threat(obstacles: Sequence[Obstacle], width_px: int, cfg: DecisionCon
 
 
 def lost_track_threat(points_px: np.ndarray, ok: np.ndarray, width_px: int,
-                      cfg: DecisionConfig) -> Threat:
+                      cfg: DecisionConfig, height_px: int | None = None) -> Threat:
     """Threat per sector from the tracks lost between two frames (the lost-track cue).
 
     A near obstacle's image moves and deforms faster than Lucas-Kanade follows (flow and
@@ -78,13 +78,22 @@ def lost_track_threat(points_px: np.ndarray, ok: np.ndarray, width_px: int,
     far scene keeps tracking. A sector's threat is its fraction of lost points over
     ``lost_full``, when it held at least ``lost_min_points`` points.
 
+    With ``height_px``, only the points above ``ground_row`` of the height count: below it the
+    ground passes under the vehicle, close and fast, and its points are lost as they run out of
+    the frame's bottom edge, whatever stands ahead (the rule that gives an obstacle below
+    ``ground_row`` no threat).
+
     Args:
         points_px: ``(N, 2) float32`` the points in the previous frame, px.
         ok: ``(N,) bool`` which of them were tracked into this frame.
         width_px: the frame width, px.
+        height_px: the frame height, px (``None``: every point counts).
     """
     if cfg.lost_full <= 0 or points_px.shape[0] == 0:
         return Threat()
+    if height_px is not None and cfg.ground_row < 1.0:
+        above = points_px[:, 1] <= cfg.ground_row * height_px
+        points_px, ok = points_px[above], ok[above]
     c0 = width_px * (1.0 - cfg.centre_width) / 2.0
     sector = np.digitize(points_px[:, 0], [c0, width_px - c0])  # 0 left, 1 centre, 2 right
     n = np.bincount(sector, minlength=3)
@@ -272,7 +281,7 @@ class Decision(Stage[DecisionResult]):
         found = found + tuple(getattr(frame.results.get("space"), "columns", ()))
         obstacles = tuple(dataclasses.replace(ob, threat=self._threat(ob, height)) for ob in found)
         tracks = frame.get("tracking", TrackingResult)
-        lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg)
+        lost = lost_track_threat(tracks.tried, tracks.ok, width, cfg, height)
         threat = sector_threat(obstacles, width, cfg) if obstacles else Threat()
         if cfg.trigger == "clock" and self.use_expansion:  # the clock needs times to contact
             self.watch.update(frame.t_s, [ob for ob in obstacles if ob.threat > 0 or ob.kind == "ahead"])
