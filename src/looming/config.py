@@ -322,8 +322,8 @@ class DecisionConfig:
     clock_window_s: float = param(1.0, "clock: the predicted contact is the median of the "
                                   "predictions of this long", unit="s", lo=0.0, hi=10.0)
     ground_row: float = param(
-        0.6, "obstacles whose top edge is below this fraction of the height are ground, no threat "
-        "(thesis 5.3; 1 = off)", unit="fraction", lo=0.0, hi=1.0,
+        0.6, "obstacles whose top edge is below this fraction of the height are ground, no threat, "
+        "nor are tracks lost there (thesis 5.3; 1 = off)", unit="fraction", lo=0.0, hi=1.0,
     )
     stop_threshold: float = param(0.9, "stop when every sector is at least this threatening",
                                   lo=0.0, hi=1.0)

@@ -30,6 +30,24 @@ def test_the_cue_is_off_at_zero_and_scales_with_lost_full():
     assert lost_track_threat(pts, ok, 200, DecisionConfig(lost_full=0.5)).centre == 0.6
 
 
+def test_points_lost_below_ground_row_are_the_ground_running_out_of_the_frame():
+    # 200 x 100: a centre sector whose points near the bottom edge are all lost (the road
+    # under the vehicle), while those above ground_row (60 px) keep tracking
+    cfg = DecisionConfig(lost_full=1.0, lost_min_points=4, ground_row=0.6)
+    low = np.array([[100.0 + i, 90.0] for i in range(8)], np.float32)
+    high = np.array([[100.0 + i, 30.0] for i in range(8)], np.float32)
+    pts = np.concatenate([low, high])
+    ok = np.array([False] * 8 + [True] * 8)
+    assert lost_track_threat(pts, ok, 200, cfg, 100).centre == 0.0
+    assert lost_track_threat(pts, ok, 200, cfg).centre == 0.5  # no height: every point counts
+    # what is lost above ground_row still counts
+    ok[8:12] = False
+    assert lost_track_threat(pts, ok, 200, cfg, 100).centre == 0.5
+    # ground_row = 1 turns the rule off
+    assert lost_track_threat(pts, ok, 200, DecisionConfig(lost_full=1.0, lost_min_points=4,
+                                                         ground_row=1.0), 100).centre == 0.75
+
+
 def test_combine_takes_the_larger_threat_per_sector():
     assert combine(Threat(0.2, 0.9, 0.0), Threat(0.5, 0.1, 0.3)) == Threat(0.5, 0.9, 0.3)
 
