@@ -133,3 +133,30 @@ def test_ctrl_c_keeps_what_is_stored_and_the_rerun_finishes(tmp_path: Path) -> N
     assert len({x["key"] for x in lines}) == 40
     assert os.path.exists(out / "summary.md")
 
+
+
+def test_a_stop_between_a_records_fsync_and_its_count_keeps_it_in_the_tables(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A stop signal raises where the driver happens to be: just after the third record's fsync
+    (a slow disk on a loaded machine) the record is stored, so the tables and ``ran`` hold it."""
+    import looming.sweep.store as store_mod
+
+    p = tmp_path / "probe.toml"
+    p.write_text("[probe]\ntasks = 6\nsleep_s = 0\n")
+    real_fsync, calls = os.fsync, []
+
+    def fsync(fd: int) -> None:
+        real_fsync(fd)
+        calls.append(fd)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(store_mod.os, "fsync", fsync)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load(p), out, SerialEngine())
+    stored = (out / "results.jsonl").read_text().splitlines()
+    meta = json.loads((out / "sweep.json").read_text())
+    assert len(stored) == 3 and meta["ran"] == 3 and meta["interrupted"] is True
+    tasks = (out / "tasks.csv").read_text().splitlines()
+    assert sum(",ok," in row for row in tasks) == 3

@@ -66,6 +66,7 @@ def run_sweep(spec: Spec, out: str | Path, engine: Engine | None = None,
     with store:
         t0 = time.perf_counter()
         records = store.read()
+        lines_before = store.count()
         done = {k for k, r in records.items()
                 if r.get("status") == "ok" or (not retry_failed and r.get("status") == "failed")}
         todo = [t for t in tasks if t["key"] not in done]
@@ -95,6 +96,10 @@ def run_sweep(spec: Spec, out: str | Path, engine: Engine | None = None,
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: write what is stored
             stop = exc
         wall = time.perf_counter() - t0
+        # what the file holds, not what record() got through: a stop signal raised between a
+        # record's fsync and the count would otherwise leave a stored record out of the tables
+        records = store.read()
+        ran = store.count() - lines_before
         meta = {"name": spec.name, "spec": str(spec.path), "code": code_version(),
                 "engine": engine.name, "workers": engine.workers,
                 "startup_s": round(engine.startup_s, 3),

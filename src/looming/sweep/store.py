@@ -55,6 +55,12 @@ class ResultStore:
                 if isinstance(rec, dict) and "key" in rec:
                     yield rec
 
+    def count(self) -> int:
+        """The whole lines the file holds now (a rerun's records included)."""
+        if not self.path.exists():
+            return 0
+        return self.path.read_bytes().count(b"\n")
+
     def open(self) -> ResultStore:
         """Take the folder's lock and open the file for appending (cutting a torn last line)."""
         self._lock = os.open(self.out / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
