@@ -195,6 +195,9 @@ class ProximityConfig:
     inlier_tol_px: float = param(2.0, "tracks: a point follows the similarity when it lies "
                                  "within this distance of it (min_inliers)", unit="px",
                                  lo=0.1, hi=100.0)
+    rotation: str = param("auto", "auto: growth the camera's rotation alone gives (from the "
+                          "vehicle's attitude, when known) is divided out; off: as measured",
+                          choices=("auto", "off"))
     scale_min: float = param(1.1, "smallest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     scale_max: float = param(1.9, "largest template scale (thesis Alg. 3)", lo=1.0, hi=4.0)
     n_scales: int = param(9, "number of scales from scale_min to scale_max (thesis: 9)",

@@ -61,6 +61,31 @@ class Attitude:
         return (focal_px * math.tan(dyaw),
                 focal_px * math.tan(later.pitch_rad - self.pitch_rad))
 
+    def body_to_world(self) -> np.ndarray:
+        """The ``(3, 3)`` rotation taking body (FLU) vectors to the level, heading-zero frame:
+        yaw about z, then pitch (nose up: about -y), then roll about x."""
+        cy, sy = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        cp, sp = math.cos(-self.pitch_rad), math.sin(-self.pitch_rad)
+        cr, sr = math.cos(self.roll_rad), math.sin(self.roll_rad)
+        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        return rz @ ry @ rx
+
+    def image_rotation(self, later: Attitude, focal_px: float,
+                       centre_px: tuple[float, float]) -> np.ndarray:
+        """The ``(3, 3)`` homography taking a pixel seen at this attitude to where the same
+        direction images at ``later`` (the camera fixed to the body, looking along its x; a
+        pinhole of focal ``focal_px`` with its principal point at ``centre_px``): the image
+        motion of the rotation alone, which carries no depth. Unlike :meth:`image_shift` it
+        holds across a wide-angle frame, where a pitch also moves the corners sideways and
+        stretches the rows apart."""
+        k = np.array([[focal_px, 0.0, centre_px[0]], [0.0, focal_px, centre_px[1]],
+                      [0.0, 0.0, 1.0]])
+        cam = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # FLU -> RDF
+        r = cam @ later.body_to_world().T @ self.body_to_world() @ cam.T
+        return k @ r @ np.linalg.inv(k)
+
 
 @dataclass(frozen=True)
 class Velocity:

@@ -4,16 +4,22 @@ import cv2
 import numpy as np
 import pytest
 
-from looming.config import ProximityConfig
+from looming.config import DecisionConfig, ProximityConfig
+from looming.perception.base import FrameState
+from looming.perception.depth import DepthResult
 from looming.perception.proximity import (
+    Proximity,
     TemplateMatcher,
     constellation_scale,
     match_scales,
     refine,
+    rotation_growth,
     scales_of,
     similarity_fit,
 )
+from looming.perception.tracking import TrackingResult
 from looming.sources.synthetic import texture
+from looming.types import Attitude
 
 
 def _zoom(img, s, c):
@@ -207,3 +213,111 @@ def test_a_search_started_anywhere_climbs_to_the_peak_of_one_growth(start):
     assert climbed[0] == full[0] and scales[full[0]] == pytest.approx(1.3, abs=0.04)
     if abs(start - full[0]) <= 2:  # started near the peak: fewer matches
         assert (climbed[1] > -1).sum() < (full[1] > -1).sum()
+
+
+# --- the camera's rotation from the vehicle's attitude ---------------------------------------
+
+F_PX, C_PX = 160.0, (160.0, 90.0)  # 320 x 180 at 90 degrees
+
+
+def _to(hom: np.ndarray, xy: tuple[float, float]) -> np.ndarray:
+    p = hom @ np.array([xy[0], xy[1], 1.0])
+    return p[:2] / p[2]
+
+
+def test_the_rotation_homography_agrees_with_the_shift_at_the_centre_and_rolls_about_it():
+    level = Attitude(0.0)
+    for later in (Attitude(0.1), Attitude(0.0, 0.1), Attitude(-0.05, -0.08)):
+        moved = _to(level.image_rotation(later, F_PX, C_PX), C_PX) - np.array(C_PX)
+        # exact for one axis; a yaw and a pitch together are not quite two shifts
+        np.testing.assert_allclose(moved, level.image_shift(later, F_PX), atol=0.05)
+    for later in (Attitude(0.1), Attitude(0.0, 0.1)):
+        moved = _to(level.image_rotation(later, F_PX, C_PX), C_PX) - np.array(C_PX)
+        np.testing.assert_allclose(moved, level.image_shift(later, F_PX), atol=1e-9)
+    # left side up: the image turns the other way, a point right of the centre goes up
+    rolled = _to(level.image_rotation(Attitude(0.0, 0.0, 0.1), F_PX, C_PX), (260.0, 90.0))
+    assert rolled[1] == pytest.approx(90.0 - 100.0 * math.sin(0.1), abs=1e-6)
+    assert rolled[0] == pytest.approx(160.0 + 100.0 * math.cos(0.1), abs=1e-6)
+    # there and back is no motion
+    a, b = Attitude(0.3, -0.1, 0.05), Attitude(0.1, 0.12, -0.07)
+    there_back = a.image_rotation(b, F_PX, C_PX) @ b.image_rotation(a, F_PX, C_PX)
+    np.testing.assert_allclose(there_back / there_back[2, 2], np.eye(3), atol=1e-9)
+
+
+def test_a_pitch_nose_down_spreads_the_upper_rows_and_a_pitch_up_draws_them_together():
+    rng = np.random.default_rng(3)
+    top = np.column_stack([rng.uniform(20, 300, 40), rng.uniform(0, 60, 40)]).astype(np.float32)
+    level = Attitude(0.0)
+    down = rotation_growth(top, level, Attitude(0.0, math.radians(-8.0)), (180, 320), 90.0, 8.0)
+    up = rotation_growth(top, level, Attitude(0.0, math.radians(8.0)), (180, 320), 90.0, 8.0)
+    assert down > 1.03 and up < 0.99
+    # a yaw moves the whole frame alike at its centre row: next to no growth
+    mid = top + np.float32([0.0, 60.0])
+    assert rotation_growth(mid, level, Attitude(0.05), (180, 320), 90.0, 8.0) == pytest.approx(
+        1.0, abs=0.01)
+    assert rotation_growth(top, None, Attitude(0.0, -0.1), (180, 320), 90.0, 8.0) == 1.0
+
+
+def _pitching(method: str, attitudes: bool, rotation: str = "auto") -> list[tuple[float, bool]]:
+    """A textured scene and a cluster of its corners in the upper rows, seen by a camera that
+    only pitches, nose down by 8 degrees over 0.3 s (a quadrotor accelerating from rest): the
+    (scale, approaching) the stage reads for the cluster from 0.3 s on."""
+    scene = cv2.resize(texture((60, 100), seed=11, blob_px=2), (320, 180))
+    rng = np.random.default_rng(5)
+    base = np.column_stack([rng.uniform(60, 260, 30), rng.uniform(2, 50, 30)]).astype(np.float32)
+    ids = np.arange(30, dtype=np.int64)
+    cfg = ProximityConfig(method=method, baseline_s=0.3, s_theta=1.03, rotation=rotation)
+    stage = Proximity(cfg, DecisionConfig(group_px=400.0), hfov_deg=90.0)
+    prev, read = base, []
+    for i in range(6):
+        t = i * 0.1
+        att = Attitude(0.0, math.radians(-8.0 * min(1.0, t / 0.3)))
+        hom = Attitude(0.0).image_rotation(att, F_PX, C_PX)
+        pts = cv2.perspectiveTransform(base.reshape(-1, 1, 2).astype(np.float64), hom)
+        pts = pts.reshape(-1, 2).astype(np.float32)
+        grey = cv2.warpPerspective(scene, hom, (320, 180), borderMode=cv2.BORDER_REFLECT)
+        frame = FrameState(grey, t, 0.1 if i else 0.0, attitude=att if attitudes else None)
+        frame.results["tracking"] = TrackingResult(prev, np.ones(30, bool), prev, pts, ids)
+        frame.results["depth"] = DepthResult(np.zeros(30, bool), np.zeros(30, np.float32))
+        obs = stage.process(frame).obstacles
+        if i >= 3:
+            read += [(ob.scale, ob.approaching) for ob in obs]
+        prev = pts
+    return read
+
+
+def test_the_tracks_of_a_pitching_camera_do_not_approach_once_its_rotation_is_divided_out():
+    told, blind = _pitching("tracks", True), _pitching("tracks", False)
+    assert told and all(s == pytest.approx(1.0, abs=1e-3) and not a for s, a in told)
+    assert blind and max(s for s, _ in blind) > 1.03 and any(a for _, a in blind)
+    # switched off, the attitudes are not used
+    assert _pitching("tracks", True, rotation="off") == blind
+
+
+def test_the_template_reading_has_the_rotations_growth_of_its_window_divided_out():
+    # a window that grew by 1.25 while the nose went down 8 degrees: the rotation alone spreads
+    # the window's upper rows, so the reading left for the approach is the smaller
+    scene = cv2.resize(texture((60, 100), seed=11, blob_px=2), (320, 180))
+    box = (100, 10, 120, 60)
+    centre = (box[0] + box[2] / 2.0, box[1] + box[3] / 2.0)
+    grown = _zoom(scene, 1.25, centre)
+    rng = np.random.default_rng(2)
+    pts = np.column_stack([rng.uniform(110, 210, 12), rng.uniform(15, 65, 12)]).astype(np.float32)
+    ids = np.arange(12, dtype=np.int64)
+    nose_down = Attitude(0.0, math.radians(-8.0))
+
+    def read(attitudes: bool) -> tuple[float, float]:
+        cfg = ProximityConfig(method="template", baseline_s=0.3)
+        stage = Proximity(cfg, DecisionConfig(group_px=60.0), hfov_deg=90.0)
+        out = None
+        for t, grey, att in ((0.0, scene, Attitude(0.0)), (0.3, grown, nose_down)):
+            frame = FrameState(grey, t, 0.3 if t else 0.0, attitude=att if attitudes else None)
+            frame.results["tracking"] = TrackingResult(pts, np.ones(12, bool), pts, pts, ids)
+            frame.results["depth"] = DepthResult(np.zeros(12, bool), np.zeros(12, np.float32))
+            out = stage.process(frame).obstacles[0]
+        assert out is not None
+        return out.scale, out.ttc_s
+
+    (told, ttc), (blind, _) = read(True), read(False)
+    assert blind == pytest.approx(1.25, abs=0.03)
+    assert 1.0 < told < blind - 0.03 and ttc == pytest.approx(0.3 / (told - 1.0), rel=1e-6)

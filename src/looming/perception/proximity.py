@@ -35,7 +35,7 @@ from looming.perception.base import FrameState, Stage
 from looming.perception.depth import DepthResult
 from looming.perception.grouping import bbox_of, group_points
 from looming.perception.tracking import TrackingResult
-from looming.types import Obstacle
+from looming.types import Attitude, Obstacle
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -286,20 +286,48 @@ def constellation_scale(then: np.ndarray, now: np.ndarray, min_pair_px: float,
     return float(np.median(d_now / d_then[ok])), int(ok.sum())
 
 
+def rotation_growth(then: np.ndarray, before: Attitude | None, now: Attitude | None,
+                    shape: tuple[int, ...], hfov_deg: float, min_pair_px: float) -> float:
+    """The growth :func:`constellation_scale` reads for points at ``then`` (px) when the camera
+    only rotates from attitude ``before`` to ``now`` (:meth:`~looming.types.Attitude.
+    image_rotation`, a pinhole of ``hfov_deg`` across a frame of ``shape``). A wide-angle
+    frame's rows spread apart as the nose goes down (a quadrotor accelerating): points in the
+    upper rows read 1.1 for 8 degrees at 90 degrees of view, with no depth in it. 1.0 when an
+    attitude is unknown or too few pairs are far enough apart."""
+    if before is None or now is None or then.shape[0] < 2:
+        return 1.0
+    h, w = shape[:2]
+    f = w / 2.0 / math.tan(math.radians(hfov_deg) / 2.0)
+    hom = before.image_rotation(now, f, (w / 2.0, h / 2.0))
+    moved = cv2.perspectiveTransform(then.reshape(-1, 1, 2).astype(np.float64), hom)
+    s, _ = constellation_scale(then.astype(np.float64), moved.reshape(-1, 2), min_pair_px)
+    return s if np.isfinite(s) else 1.0
+
+
 class TrackHistory:
-    """Positions of tracked points by id over the last ``horizon_s`` seconds."""
+    """Positions of tracked points by id over the last ``horizon_s`` seconds (and the
+    vehicle's attitude at each time, when the frames carry it)."""
 
     def __init__(self, horizon_s: float) -> None:
         self.horizon_s = horizon_s
         self._frames: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        self._attitudes: dict[float, Attitude] = {}
 
     def reset(self) -> None:
         self._frames.clear()
+        self._attitudes.clear()
 
-    def push(self, t_s: float, ids: np.ndarray, points: np.ndarray) -> None:
+    def push(self, t_s: float, ids: np.ndarray, points: np.ndarray,
+             attitude: Attitude | None = None) -> None:
         self._frames.append((t_s, ids, points))
+        if attitude is not None:
+            self._attitudes[t_s] = attitude
         while len(self._frames) > 2 and self._frames[1][0] <= t_s - self.horizon_s - 1e-9:
-            self._frames.popleft()
+            self._attitudes.pop(self._frames.popleft()[0], None)
+
+    def attitude(self, t_s: float) -> Attitude | None:
+        """The vehicle's attitude pushed with the frame of time ``t_s``, or ``None``."""
+        return self._attitudes.get(t_s)
 
     def baseline(self, t_s: float) -> tuple[float, np.ndarray, np.ndarray] | None:
         """The stored frame closest to ``horizon_s`` before ``t_s`` (not ``t_s`` itself)."""
@@ -404,6 +432,7 @@ def expansion_by_tracks(stage: Proximity, g: Group) -> Expansion | None:
     if (pc.min_inliers > 0
             and similarity_fit(pts_b[ib], g.points[ig], pc.inlier_tol_px)[1] < pc.min_inliers):
         return NO_EXPANSION  # not one object's motion: no estimate
+    s_tr /= max(1.0, stage.rotation_growth(tb, pts_b[ib]))
     ttc = (g.t_s - tb) / (s_tr - 1.0) if s_tr > 1.0 + 1e-6 else math.inf
     return Expansion(s_tr, float("nan"), ttc, s_tr >= pc.s_theta)
 
@@ -419,6 +448,13 @@ def expansion_by_template(stage: Proximity, g: Group) -> Expansion | None:
     flow = (g.points - g.prev_points).mean(axis=0)
     steps = (g.t_s - base[0]) / g.dt_s
     m = stage.matcher.match(g.box, (float(flow[0] * steps), float(flow[1] * steps)))
+    x, y, w, h = g.box
+    grid = np.stack(np.meshgrid(np.linspace(x, x + w, 5), np.linspace(y, y + h, 5)), -1)
+    s_rot = stage.rotation_growth(base[0], grid.reshape(-1, 2))
+    if s_rot > 1.0 and np.isfinite(m.scale):
+        scale = m.scale / s_rot
+        m = ScaleMatch(scale, m.score, m.dt_s,
+                       m.dt_s / (scale - 1.0) if scale > 1.0 + 1e-6 else math.inf)
     approaching = bool(np.isfinite(m.scale) and m.scale >= pc.s_theta and m.score >= pc.min_score)
     return Expansion(m.scale, m.score, m.ttc_s, approaching)
 
@@ -468,25 +504,39 @@ class Proximity(Stage[ProximityResult]):
     section = "proximity"
 
     def __init__(self, cfg: ProximityConfig, decision: DecisionConfig | None = None,
-                 depth: DepthConfig | None = None) -> None:
+                 depth: DepthConfig | None = None, hfov_deg: float = 90.0) -> None:
         self.cfg = cfg
         self.decision = decision or DecisionConfig()
         self.depth = depth or DepthConfig()
         self.strategy = expansion_strategy(cfg.method)
         self.matcher = TemplateMatcher(cfg)
         self.tracks = TrackHistory(cfg.baseline_s)
+        self.hfov_deg = hfov_deg
+        self._now: tuple[Attitude | None, tuple[int, ...]] = (None, (0, 0))
 
     @classmethod
     def from_config(cls, config: Config) -> Proximity:
-        return cls(config.proximity, config.decision, config.depth)
+        return cls(config.proximity, config.decision, config.depth, config.decision.hfov_deg)
 
     def reset(self) -> None:
         self.matcher.reset()
         self.tracks.reset()
+        self._now = (None, (0, 0))
+
+    def rotation_growth(self, t_then: float, points: np.ndarray) -> float:
+        """The growth the camera's rotation alone gives ``points`` (px, at time ``t_then``)
+        from then to this frame (:func:`rotation_growth`); 1.0 when a frame did not carry the
+        vehicle's attitude or ``proximity.rotation`` is ``off``."""
+        now, shape = self._now
+        if self.cfg.rotation != "auto" or now is None:
+            return 1.0
+        return rotation_growth(points, self.tracks.attitude(t_then), now, shape, self.hfov_deg,
+                               self.cfg.min_pair_px)
 
     def process(self, frame: FrameState) -> ProximityResult:
         tracks = frame.get("tracking", TrackingResult)
-        self.tracks.push(frame.t_s, tracks.ids, tracks.points)
+        self.tracks.push(frame.t_s, tracks.ids, tracks.points, frame.attitude)
+        self._now = (frame.attitude, frame.grey.shape)
         self.matcher.push(frame.grey, frame.t_s)
         return ProximityResult(self._obstacles(frame, measure=frame.dt_s > 0))
 
