@@ -318,3 +318,30 @@ def test_a_group_of_points_beside_the_way_ahead_bounds_the_gap_it_reaches_into()
     later = dataclasses.replace(car, ttc_s=cfg.ttc_threat_s + 1.0)
     assert c.gap_shift(sector_threat([*seen, later], W, cfg), [*seen, later], W) == \
         pytest.approx(without)
+
+
+def test_after_a_hover_and_turn_the_heading_comes_back_at_the_obstacles_depth() -> None:
+    # stopped 2 m before what blocked the whole view, it turns until that view's edge and the
+    # footprint are behind it and flies the new heading; at the obstacle's depth the footprint
+    # is beside its end, so it turns back to the course's heading there, and slides back to
+    # the course only pass_depth_m further on
+    cfg = DecisionConfig(strategy="gaps", stop_hover_s=0.5, scan_yaw_rate_radps=0.5,
+                         pass_depth_m=2.0, cruise_mps=1.0)
+    c = GapController(cfg)
+    _fly(c, [_ob(0, W, 1.0, ttc_s=2.0)], 0.0, 1.5)
+    assert c.state is Command.STOP
+    x_stop, y_stop, t, seen = c.x_m, c.y_m, 1.5, []
+    while t < 30.0:
+        out = c.decide(Threat(0.0, 0.0, 0.0), [], W, t)
+        seen.append((c.x_m, c.y_m, c.yaw_rad, out))
+        t += 1 / 15
+    go = next(i for i, s in enumerate(seen) if s[3].command is Command.FORWARD)
+    turned = seen[go][2]
+    assert turned > math.radians(45.0)
+    back = next(i for i, s in enumerate(seen) if i > go and s[3].velocity.yaw_rate_radps < 0)
+    assert x_stop + 2.0 - 0.1 <= seen[back][0] < x_stop + 2.0 + 0.2
+    # the offset there is the heading's over the depth, not over the depth and pass_depth_m
+    assert seen[back][1] - y_stop == pytest.approx(2.0 * math.tan(turned), abs=0.3)
+    slide = next(i for i, s in enumerate(seen) if abs(s[3].velocity.vy_mps) > 0)
+    assert seen[slide][0] >= x_stop + 2.0 + 2.0 - 0.1
+    assert abs(c.yaw_rad) < math.radians(3.0)

@@ -19,7 +19,9 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
 * **hover, then turn, when no gap is seen**: after ``stop_hover_s`` it yaws at
   ``scan_yaw_rate_radps`` toward the freer or the course side first (up to ``scan_max_deg``, then
   the other way) until what blocked the view has left it, and flies on along the new heading,
-  slowly at first (:data:`PROBE_S`): the turn on the spot measured nothing along it;
+  slowly at first (:data:`PROBE_S`): the turn on the spot measured nothing along it. At the
+  depth it stopped short of, the heading has put the footprint beside the end of what blocked
+  the view, and it turns back to the course's heading there;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
@@ -136,6 +138,9 @@ class GapController(Controller):
         self._v = Velocity()
         self._target_y: float | None = None  # the avoidance's target offset, m
         self._return_after_x = math.inf  # course return allowed once x passes this, m
+        # after a hover and turn, back to the course's heading once x passes this (the depth of
+        # what blocked the way: the turn's heading has put the footprint beside its end), m
+        self._heading_after_x = math.inf
         # the slide back waits, too, until x passes what was seen approaching on the course's
         # side within the slide's reach (it is beside the vehicle then, out of view), m
         self._slide_after_x = -math.inf
@@ -230,6 +235,7 @@ class GapController(Controller):
         self._forbid = 0.0
         d = self._distance_m(obstacles)
         self._return_after_x = self.x_m + d + self.cfg.pass_depth_m
+        self._heading_after_x = math.inf
         self._no_gap = shift is None
         if shift is None or abs(shift) < 0.05:
             side = super()._direction(threat, obstacles, width_px)
@@ -331,11 +337,13 @@ class GapController(Controller):
         c = self.cfg
         vy = yaw_rate = 0.0
         pass_ok = math.isinf(self._return_after_x) or self.x_m >= self._return_after_x
+        heading_ok = pass_ok or self.x_m >= self._heading_after_x
         if abs(self.y_m) > 0.1:
             self._slide_after_x = max(self._slide_after_x,
                                       self._beside_course(obstacles, width_px))
         passed = self.x_m >= max(self._return_after_x, self._slide_after_x)
-        if pass_ok and abs(self.yaw_rad) > math.radians(2.0) and threat.centre < c.off_threshold:
+        if (heading_ok and abs(self.yaw_rad) > math.radians(2.0)
+                and threat.centre < c.off_threshold):
             yaw_rate = -math.copysign(min(c.scan_yaw_rate_radps, 2.0 * abs(self.yaw_rad)),
                                       self.yaw_rad)
         if passed and abs(self.y_m) > 0.1:
@@ -433,6 +441,7 @@ class GapController(Controller):
             self._clear_since = None
             self._target_y = None
             self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
+            self._heading_after_x = self.x_m + self._stop_distance_m
             self._probe_until = t_s + PROBE_S  # blind along the new heading: slowly at first
             return self._out(Command.FORWARD, Velocity(self._speed_mps()))
         limit = math.radians(c.scan_max_deg)
