@@ -31,6 +31,12 @@ class Command(str, enum.Enum):
     LAND = "land"
 
 
+def focal_px(width_px: float, hfov_deg: float) -> float:
+    """The focal length, px, of a pinhole camera whose frame ``width_px`` wide spans
+    ``hfov_deg`` across."""
+    return width_px / 2.0 / math.tan(math.radians(hfov_deg) / 2.0)
+
+
 @dataclass(frozen=True)
 class Attitude:
     """The vehicle's attitude when a frame was taken, as its flight controller estimates it

@@ -51,7 +51,7 @@ from looming.config import CourseConfig
 from looming.perception.base import FrameState, Stage
 from looming.perception.proximity import ProximityResult, TrackHistory, match_scales, refine
 from looming.perception.tracking import TrackingResult
-from looming.types import Attitude, Obstacle
+from looming.types import Attitude, Obstacle, focal_px
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -229,7 +229,7 @@ class Course(Stage[CourseResult]):
 
     def focal_px(self, width_px: int) -> float:
         """The focal length in px of a frame ``width_px`` wide with ``hfov_deg``."""
-        return width_px / 2.0 / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
+        return focal_px(width_px, self.cfg.hfov_deg)
 
     def foe(self, grey: np.ndarray, t: float) -> tuple[float, float]:
         """The FOE: the image centre, or with ``foe = "online"`` the median of the travel

@@ -46,7 +46,7 @@ import numpy as np
 
 from looming.config import DecisionConfig
 from looming.perception.decision import Controller, sector_threat
-from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity
+from looming.types import Command, ControlOutput, Obstacle, Threat, Velocity, focal_px
 
 COLUMNS = 64  # columns of the free-space profile
 MAX_DT_S = 0.5  # dead reckoning: longer gaps between frames are not integrated
@@ -162,7 +162,7 @@ class GapController(Controller):
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
-        return (width_px / 2.0) / math.tan(math.radians(self.cfg.hfov_deg) / 2.0)
+        return focal_px(width_px, self.cfg.hfov_deg)
 
     def _speed_mps(self) -> float:
         """The forward speed flown: the cruise speed, or a part of it after a hover and turn."""

@@ -35,7 +35,7 @@ from looming.perception.base import FrameState, Stage
 from looming.perception.depth import DepthResult
 from looming.perception.grouping import bbox_of, group_points
 from looming.perception.tracking import TrackingResult
-from looming.types import Attitude, Obstacle
+from looming.types import Attitude, Obstacle, focal_px
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -297,8 +297,7 @@ def rotation_growth(then: np.ndarray, before: Attitude | None, now: Attitude | N
     if before is None or now is None or then.shape[0] < 2:
         return 1.0
     h, w = shape[:2]
-    f = w / 2.0 / math.tan(math.radians(hfov_deg) / 2.0)
-    hom = before.image_rotation(now, f, (w / 2.0, h / 2.0))
+    hom = before.image_rotation(now, focal_px(w, hfov_deg), (w / 2.0, h / 2.0))
     moved = cv2.perspectiveTransform(then.reshape(-1, 1, 2).astype(np.float64), hom)
     s, _ = constellation_scale(then.astype(np.float64), moved.reshape(-1, 2), min_pair_px)
     return s if np.isfinite(s) else 1.0

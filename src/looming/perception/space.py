@@ -50,7 +50,7 @@ from looming.perception.base import FrameState, Stage
 from looming.perception.decision import DecisionResult
 from looming.perception.proximity import TrackHistory, refine
 from looming.perception.tracking import TrackingResult
-from looming.types import Attitude, Obstacle
+from looming.types import Attitude, Obstacle, focal_px
 
 if TYPE_CHECKING:
     from looming.config import Config
@@ -217,7 +217,7 @@ class Space(Stage[SpaceResult]):
         now, att_now = self._frames[-1][1], self._frames[-1][2]
         h, w = shape
         r = RESOLUTION
-        focal = (w / 2.0) / math.tan(math.radians(self.hfov_deg) / 2.0)
+        focal = focal_px(w, self.hfov_deg)
         foe_x = w / 2.0 - focal * vy / vx  # body y to the left, image x to the right
         sh, sw = now.shape[:2]
         rows = max(8, int(round(self.cfg.bottom * sh)))

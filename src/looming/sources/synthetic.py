@@ -8,7 +8,6 @@ square at distance ``z0_m`` moving at ``speed_mps`` toward the camera; its image
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -16,7 +15,7 @@ import cv2
 import numpy as np
 
 from looming.sources.base import Frame, Source
-from looming.types import Attitude
+from looming.types import Attitude, focal_px
 
 
 def texture(shape: tuple[int, int], seed: int, blob_px: float = 6.0, contrast: float = 1.0
@@ -123,7 +122,7 @@ def turning_approach(width: int = 320, height: int = 240, fps: float = 15.0, n_f
     Yields ``(grey image, t_s, distance to the wall m, the body's attitude)``.
     """
     wall = texture((height * 2, width * 2), seed=seed, blob_px=8.0)
-    f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    f = focal_px(width, hfov_deg)
     for i in range(n_frames):
         t = i / fps
         z = z0_m - speed_mps * t

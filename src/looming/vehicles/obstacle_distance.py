@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from looming.types import Obstacle
+from looming.types import Obstacle, focal_px
 
 SECTORS = 72
 
@@ -34,7 +34,7 @@ def sector_edges_deg(hfov_deg: float) -> np.ndarray:
 
 def column_angle_deg(x_px: np.ndarray | float, width_px: int, hfov_deg: float) -> np.ndarray:
     """Bearing of pixel columns, deg, positive to the right (pinhole camera)."""
-    f = (width_px / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    f = focal_px(width_px, hfov_deg)
     return np.degrees(np.arctan((np.asarray(x_px, np.float64) - width_px / 2.0) / f))
 
 
