@@ -231,7 +231,16 @@ class GapController(Controller):
         Until what the last avoidance passed is behind, no gap is taken back toward it."""
         passing = self._passed_side is not None and self.x_m < self._passed_until_x
         self._forbid = (-1.0 if self._passed_side is Command.LEFT else 1.0) if passing else 0.0
+        beside = (not passing and abs(self.y_m) > 0.1 and self.x_m < self._slide_after_x)
+        if beside:
+            # off the course, with something seen approaching between the line of flight and
+            # the course not yet passed (it is beside, out of view): no gap toward the course
+            # while another is seen
+            self._forbid = -math.copysign(1.0, self.y_m)
         shift = self.gap_shift(threat, obstacles, width_px)
+        if shift is None and beside:
+            self._forbid = 0.0
+            shift = self.gap_shift(threat, obstacles, width_px)
         self._forbid = 0.0
         d = self._distance_m(obstacles)
         self._return_after_x = self.x_m + d + self.cfg.pass_depth_m
