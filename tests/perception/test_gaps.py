@@ -345,3 +345,26 @@ def test_after_a_hover_and_turn_the_heading_comes_back_at_the_obstacles_depth() 
     slide = next(i for i, s in enumerate(seen) if abs(s[3].velocity.vy_mps) > 0)
     assert seen[slide][0] >= x_stop + 2.0 + 2.0 - 0.1
     assert abs(c.yaw_rad) < math.radians(3.0)
+
+
+def test_off_the_course_no_gap_toward_it_while_what_was_seen_beside_is_not_passed() -> None:
+    cfg, c = _past_a_tree(300, 380)  # left round a tree, past it: the slide back goes right
+    assert c.y_m > 0.5
+    # a crate 1.5 s ahead, right of the centre, within the slide's way: the slide waits
+    crate = [_cell(360, 440, 100, 1.5)]
+    c.decide(sector_threat(crate, W, cfg), crate, W, 5.0)
+    # a car ahead with a gap on either side, the crate now beside, out of view: the gap
+    # toward the course (right, the cheaper) leads into the crate; it goes left
+    car = [_ob(140, 520, 1.0, ttc_s=2.0)]
+    c._side_until = -math.inf  # the thesis's side memory (left, the tree's side) spent
+    assert c.decide(sector_threat(car, W, cfg), car, W, 5.1).command is Command.LEFT
+    # with nothing seen beside, the cheaper gap back toward the course is taken
+    _, fresh = _past_a_tree(300, 380)
+    fresh._side_until = -math.inf
+    assert fresh.decide(sector_threat(car, W, cfg), car, W, 5.1).command is Command.RIGHT
+    # and with no gap away from the course, the one toward it is still taken (no stop)
+    _, c = _past_a_tree(300, 380)
+    c.decide(sector_threat(crate, W, cfg), crate, W, 5.0)
+    c._side_until = -math.inf
+    left_wall = [_ob(0, 520, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(left_wall, W, cfg), left_wall, W, 5.1).command is Command.RIGHT
