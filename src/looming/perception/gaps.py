@@ -31,7 +31,8 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   under ``on_threshold``, and turns back to the course heading. Until then, what it passed is
   beside it: a new avoidance takes no gap back toward it, and a scan turns away from it first.
   What it saw approaching within the slide's way is beside it later, out of view: the slide
-  waits until the vehicle has flown ``pass_depth_m`` beyond the depth its time to contact gave;
+  waits until the vehicle has flown ``pass_depth_m`` beyond the depth its time to contact gave,
+  and until then a new avoidance takes a gap toward the course only when no other is seen;
 * **what the cells miss**: flying straight, a group of tracked points off the course that will
   be reached within ``ttc_threat_s`` blocks its columns in the gap search too (a car's boot,
   lower than its cabin, fills too little of a space-stage cell to set its growth).
