@@ -61,6 +61,8 @@ RETURN_CLEAR_S = 1.0
 #: frames); slower, the way it covers blind is shorter
 PROBE_FRACTION = 0.5
 PROBE_S = 2.0
+#: an offset from the course line this small is on it: no slide back, nothing beside it, m
+ON_COURSE_M = 0.1
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
@@ -232,7 +234,7 @@ class GapController(Controller):
         Until what the last avoidance passed is behind, no gap is taken back toward it."""
         passing = self._passed_side is not None and self.x_m < self._passed_until_x
         self._forbid = (-1.0 if self._passed_side is Command.LEFT else 1.0) if passing else 0.0
-        beside = (not passing and abs(self.y_m) > 0.1 and self.x_m < self._slide_after_x)
+        beside = (not passing and abs(self.y_m) > ON_COURSE_M and self.x_m < self._slide_after_x)
         if beside:
             # off the course, with something seen approaching between the line of flight and
             # the course not yet passed (it is beside, out of view): no gap toward the course
@@ -348,7 +350,7 @@ class GapController(Controller):
         vy = yaw_rate = 0.0
         pass_ok = math.isinf(self._return_after_x) or self.x_m >= self._return_after_x
         heading_ok = pass_ok or self.x_m >= self._heading_after_x
-        if abs(self.y_m) > 0.1:
+        if abs(self.y_m) > ON_COURSE_M:
             self._slide_after_x = max(self._slide_after_x,
                                       self._beside_course(obstacles, width_px))
         passed = self.x_m >= max(self._return_after_x, self._slide_after_x)
@@ -356,7 +358,7 @@ class GapController(Controller):
                 and threat.centre < c.off_threshold):
             yaw_rate = -math.copysign(min(c.scan_yaw_rate_radps, 2.0 * abs(self.yaw_rad)),
                                       self.yaw_rad)
-        if passed and abs(self.y_m) > 0.1:
+        if passed and abs(self.y_m) > ON_COURSE_M:
             # hysteresis: a return begun goes on while that side and the centre stay under
             # on_threshold, so the velocity sent is steady and the stages that need a steady
             # motion (the space stage, the course stage's expansion) keep measuring on the way
