@@ -104,6 +104,7 @@ def test_every_parameter_description_is_one_short_line():
 def test_gaps_preset_is_the_defaults_with_the_gaps_controller_and_the_space_stage():
     c, d = build("gaps"), build("course")
     assert c.decision.strategy == "gaps" and c.space.enabled and c.course.ground_clear_m == 0.5
-    c.decision.strategy, c.space.enabled, c.course.ground_clear_m = (
-        d.decision.strategy, d.space.enabled, d.course.ground_clear_m)
+    assert c.course.rotation == "homography"
+    c.decision.strategy, c.space.enabled, c.course.ground_clear_m, c.course.rotation = (
+        d.decision.strategy, d.space.enabled, d.course.ground_clear_m, d.course.rotation)
     assert c == d  # nothing else differs

@@ -374,9 +374,9 @@ class CourseConfig:
     ground_clear_m: float = param(0.0, "the window's lower half is ground only when the surface "
                                   "its growth implies at decision.cruise_mps is this far below "
                                   "(0 = any)", unit="m", lo=0.0, hi=10.0)
-    rotation: str = param("auto", "the window's rotation: auto = from the vehicle's attitude "
-                          "when frames carry it, else the tracked points' median; image = the "
-                          "points", choices=("auto", "image"))
+    rotation: str = param("auto", "the window's rotation: auto = the attitude's shift when "
+                          "frames carry one, else the points'; homography = its whole turn; "
+                          "image = the points'", choices=("auto", "homography", "image"))
 
 
 @dataclass
@@ -393,8 +393,8 @@ class SpaceConfig:
                               unit="s", lo=0.05, hi=5.0)
     min_score: float = param(0.6, "a strip's match must score at least this (TM_CCOEFF_NORMED)",
                              lo=-1.0, hi=1.0)
-    rotation: str = param("auto", "the camera's rotation: auto = from the vehicle's attitude "
-                          "when frames carry it, else from the image; image = always from the "
+    rotation: str = param("auto", "the camera's rotation: auto = the attitude's whole turn "
+                          "when frames carry one, else from the image; image = always from the "
                           "image", choices=("auto", "image"))
 
 

@@ -9,7 +9,7 @@ import pytest
 from looming import Config, Pipeline
 from looming.config import load_toml
 from looming.sources.synthetic import texture, turning_approach
-from looming.types import Attitude
+from looming.types import Attitude, focal_px
 
 W, H, FPS = 320, 240, 15.0
 
@@ -128,15 +128,73 @@ def test_attitude_shift_is_the_scene_moving_against_the_turn() -> None:
 
 
 def test_the_rotation_is_taken_from_the_attitude_the_frames_carry() -> None:
+    # flying at a wall 8 m away while the body rocks (10 degrees of roll, 6 of pitch): the
+    # attitude's homography takes the turn out of the baseline frame
     cfg = _config(columns=8, bottom=1.0)
-    frames = list(turning_approach(W, H, FPS))
+    frames = list(_rocking(W, H, FPS, 40, 10.0, -6.0, approach_m=8.0))
     right = _ttc_errors(cfg, frames, lambda att: att)
     assert len(right) >= 8 * 20 and float(np.median(right)) < 0.25
     # told that the body does not turn, the stage believes it: the cells match at the wrong
     # place and scale (so it is the attitude, not the image, that took the turn out)
     wrong = _ttc_errors(cfg, frames, lambda att: Attitude(0.0))
     assert len(wrong) < len(right) / 2 or float(np.median(wrong)) > 2 * float(np.median(right))
-    # rotation = image ignores the attitude, and finds the turn in the image again
+    # rotation = image ignores the attitude, and finds a turn (a yaw) in the image again
     cfg = _config(columns=8, bottom=1.0, rotation="image")
-    image = _ttc_errors(cfg, frames, lambda att: Attitude(0.0))
+    image = _ttc_errors(cfg, list(turning_approach(W, H, FPS)), lambda att: Attitude(0.0))
     assert len(image) >= 8 * 20 and float(np.median(image)) < 0.25
+
+
+def _rocking(w: int, h: int, fps: float, n: int, roll_deg: float, pitch_deg: float,
+             approach_m: float | None = None, period_s: float = 1.2):
+    """A textured scene seen by a body that rocks (roll and pitch, a sine of ``period_s``), as a
+    quadrotor does starting and ending its moves: far away (nothing comes closer), or a wall
+    ``approach_m`` away that the camera flies at 1 m/s. Yields ``(image, t, distance or None,
+    attitude)``; the frames are the scene turned by the attitude's homography."""
+    scene = texture((h * 3, w * 3), seed=5, blob_px=8.0)
+    level = Attitude(0.0)
+    for i in range(n):
+        t = i / fps
+        k = math.sin(2 * math.pi * t / period_s)
+        att = Attitude(0.0, math.radians(pitch_deg) * k, math.radians(roll_deg) * k)
+        turn = level.image_rotation(att, focal_px(w, 90.0), (w / 2.0, h / 2.0))
+        z = None if approach_m is None else approach_m - t
+        s = 1.0 if z is None else approach_m / z  # type: ignore[operator]
+        zoom = np.array([[s, 0.0, w / 2 - s * 1.5 * w], [0.0, s, h / 2 - s * 1.5 * h],
+                         [0.0, 0.0, 1.0]])
+        img = cv2.warpPerspective(scene, turn @ zoom, (w, h), flags=cv2.INTER_LINEAR,
+                                  borderMode=cv2.BORDER_REFLECT)
+        yield img, t, z, att
+
+
+@pytest.mark.parametrize("roll_deg, pitch_deg", [(10.0, 0.0), (0.0, -8.0), (10.0, -6.0)])
+def test_a_body_that_rocks_before_a_far_scene_sees_no_cell_approach(roll_deg, pitch_deg):
+    """The attitude's whole turn is taken out of the baseline frame (its homography): a roll
+    turns the image about its centre and a pitch also spreads a wide frame's rows apart, which
+    a shift leaves in (it read 21 and 155 cells approaching within 8 s here)."""
+    pipe = Pipeline(load_toml("gaps"))
+    close = []
+    for img, t, _, att in _rocking(W, H, FPS, 60, roll_deg, pitch_deg):
+        close += [(round(t, 2), round(ob.ttc_s, 1)) for ob in pipe.process(img, t, attitude=att)
+                  .obstacles if ob.kind == "column" and ob.approaching and ob.ttc_s < 8.0]
+    assert close == []
+
+
+def test_the_window_ahead_takes_the_whole_turn_out_with_homography():
+    """Flying at a wall 10 m away while the body rocks 10 degrees in roll and 6 in pitch: with
+    ``course.rotation = "homography"`` (the gaps preset) the window ahead measures every frame
+    and its time to contact is within 10 % (median); with the attitude's shift alone (``auto``)
+    it misses some frames or reads them farther off."""
+    def errors(rotation: str) -> tuple[int, float]:
+        cfg = load_toml("gaps")
+        cfg.course.rotation, cfg.course.foe = rotation, "centre"
+        pipe = Pipeline(cfg)
+        out = []
+        for img, t, z, att in _rocking(W, H, FPS, 60, 10.0, -6.0, approach_m=10.0):
+            out += [abs(ob.ttc_s - z) / z for ob in pipe.process(img, t, attitude=att).obstacles
+                    if ob.kind == "ahead" and t >= 1.0 and math.isfinite(ob.ttc_s)]
+        return len(out), float(np.median(out))
+
+    n, err = errors("homography")
+    assert n >= 40 and err < 0.1
+    n_shift, err_shift = errors("auto")
+    assert n_shift < 40 or err_shift > 2 * err

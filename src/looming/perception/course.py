@@ -31,7 +31,9 @@ the vehicle passes it, however short its time to contact. This stage
   (translation flow is symmetric about the FOE, so the median is the rotation's shift), or,
   when the frames carry the vehicle's attitude (``rotation = "auto"``: the simulator's
   flights), where the attitude's change puts it (one near object beside the way holds most of
-  the tracked points and drags their median).
+  the tracked points and drags their median); with ``rotation = "homography"`` the baseline
+  frame is turned by the attitude's whole change instead (``K R K^-1``: a roll turns the image
+  about its centre, and a pitch spreads a wide frame's rows, which no shift takes out).
 
 The window ahead is passed on as one more obstacle, ``kind = "ahead"``, on the course.
 """
@@ -444,7 +446,14 @@ class Course(Stage[CourseResult]):
         y0 = int(round(min(max(0.0, foe[1] - bh / 2.0), h - bh)))
         box = (x0, y0, bw, bh)
         att_now = self._frames[-1][2]
-        if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
+        if self.cfg.rotation == "homography" and att_then is not None and att_now is not None:
+            # the baseline frame turned as the camera has since (yaw, pitch and roll, across
+            # the whole frame): what is left between the two is the translation's
+            hom = att_then.image_rotation(att_now, self.focal_px(w), (w / 2.0, h / 2.0))
+            prev = cv2.warpPerspective(prev, hom, (w, h), flags=cv2.INTER_LINEAR,
+                                       borderMode=cv2.BORDER_REPLICATE)
+            sx = sy = 0.0
+        elif self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
             sx, sy = att_then.image_shift(att_now, self.focal_px(w))
         else:
             sx, sy = self._shift(tb, tracks)

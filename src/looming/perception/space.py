@@ -15,7 +15,9 @@ strips, each of ``rows`` cells (a cell near the horizon holds a low hedge's top 
 the tree line far behind it), and matches each cell against the frame ``baseline_s`` earlier, enlarged about the FOE (the
 image centre) by each scale from 1 to :data:`SCALE_MAX` (normalised cross-correlation, thesis
 Alg. 3, at half resolution), after taking out the camera's rotation: from the vehicle's
-attitude when the frames carry it (:meth:`~looming.types.Attitude.image_shift`; the simulator's flights, a flight
+attitude when the frames carry it (the baseline frame turned by the attitude's change,
+:meth:`~looming.types.Attitude.image_rotation`: a roll turns the image about its centre and a
+pitch spreads a wide frame's rows, which a shift leaves in; the simulator's flights, a flight
 controller's estimate), else from the image (a growth and a shift fitted to the slower half of
 the points tracked over the baseline, or the phase correlation of the frame's upper part when
 few are tracked). Each cell with enough
@@ -226,7 +228,12 @@ class Space(Stage[SpaceResult]):
         fx, fy = foe_x * r, sh / 2.0  # the FOE at half resolution
         shift: tuple[float, float] | None
         if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
-            shift = att_then.image_shift(att_now, focal)
+            # the baseline frame turned as the camera has since (yaw, pitch and roll, across
+            # the whole frame): what is left between the two is the translation's
+            hom = att_then.image_rotation(att_now, focal * r, (sw / 2.0, sh / 2.0))
+            prev = cv2.warpPerspective(prev, hom, (sw, sh), flags=cv2.INTER_LINEAR,
+                                       borderMode=cv2.BORDER_REPLICATE)
+            shift = (0.0, 0.0)
         else:
             shift = self._shift(tb, tracks, (foe_x, h / 2.0))
         if shift is not None:
