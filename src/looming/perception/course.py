@@ -51,7 +51,13 @@ import numpy as np
 
 from looming.config import CourseConfig
 from looming.perception.base import FrameState, Stage
-from looming.perception.proximity import ProximityResult, TrackHistory, match_scales, refine
+from looming.perception.proximity import (
+    ProximityResult,
+    TrackHistory,
+    match_scales,
+    refine,
+    turned_as_now,
+)
 from looming.perception.tracking import TrackingResult
 from looming.types import Attitude, Obstacle, focal_px
 
@@ -447,11 +453,7 @@ class Course(Stage[CourseResult]):
         box = (x0, y0, bw, bh)
         att_now = self._frames[-1][2]
         if self.cfg.rotation == "homography" and att_then is not None and att_now is not None:
-            # the baseline frame turned as the camera has since (yaw, pitch and roll, across
-            # the whole frame): what is left between the two is the translation's
-            hom = att_then.image_rotation(att_now, self.focal_px(w), (w / 2.0, h / 2.0))
-            prev = cv2.warpPerspective(prev, hom, (w, h), flags=cv2.INTER_LINEAR,
-                                       borderMode=cv2.BORDER_REPLICATE)
+            prev = turned_as_now(prev, att_then, att_now, self.focal_px(w))
             sx = sy = 0.0
         elif self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
             sx, sy = att_then.image_shift(att_now, self.focal_px(w))

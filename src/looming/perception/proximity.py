@@ -286,6 +286,18 @@ def constellation_scale(then: np.ndarray, now: np.ndarray, min_pair_px: float,
     return float(np.median(d_now / d_then[ok])), int(ok.sum())
 
 
+def turned_as_now(then_img: np.ndarray, before: Attitude, now: Attitude,
+                  focal_px: float) -> np.ndarray:
+    """The frame ``then_img`` (taken at attitude ``before``) turned as the camera has turned
+    since (yaw, pitch and roll, the rotation's homography over the whole frame,
+    :meth:`~looming.types.Attitude.image_rotation`, principal point at the centre): what is
+    left between it and the frame taken at ``now`` is the translation's."""
+    h, w = then_img.shape[:2]
+    hom = before.image_rotation(now, focal_px, (w / 2.0, h / 2.0))
+    return cv2.warpPerspective(then_img, hom, (w, h), flags=cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE)
+
+
 def rotation_growth(then: np.ndarray, before: Attitude | None, now: Attitude | None,
                     shape: tuple[int, ...], hfov_deg: float, min_pair_px: float) -> float:
     """The growth :func:`constellation_scale` reads for points at ``then`` (px) when the camera

@@ -50,7 +50,7 @@ import numpy as np
 from looming.config import SpaceConfig
 from looming.perception.base import FrameState, Stage
 from looming.perception.decision import DecisionResult
-from looming.perception.proximity import TrackHistory, refine
+from looming.perception.proximity import TrackHistory, refine, turned_as_now
 from looming.perception.tracking import TrackingResult
 from looming.types import Attitude, Obstacle, focal_px
 
@@ -228,11 +228,7 @@ class Space(Stage[SpaceResult]):
         fx, fy = foe_x * r, sh / 2.0  # the FOE at half resolution
         shift: tuple[float, float] | None
         if self.cfg.rotation == "auto" and att_then is not None and att_now is not None:
-            # the baseline frame turned as the camera has since (yaw, pitch and roll, across
-            # the whole frame): what is left between the two is the translation's
-            hom = att_then.image_rotation(att_now, focal * r, (sw / 2.0, sh / 2.0))
-            prev = cv2.warpPerspective(prev, hom, (sw, sh), flags=cv2.INTER_LINEAR,
-                                       borderMode=cv2.BORDER_REPLICATE)
+            prev = turned_as_now(prev, att_then, att_now, focal * r)  # at half resolution
             shift = (0.0, 0.0)
         else:
             shift = self._shift(tb, tracks, (foe_x, h / 2.0))
