@@ -58,10 +58,10 @@ def test_a_wall_with_a_gap_on_the_left_is_taken_and_the_move_is_bounded_by_it() 
     wall = [_ob(204, W, 1.0, ttc_s=2.0)]
     out = c.decide(sector_threat(wall, W, cfg), wall, W, 0.0)
     assert out.command is Command.LEFT and out.velocity.vy_mps > 0
-    # the target: the footprint's edge at the wall's edge, 2 m * tan(20 deg + atan(0.3))
+    # the target: the footprint's edge at the wall's edge (its column's, x = 200 px) 2 m ahead
     edge = math.atan((W / 2 - 204) / 320.0)
-    want = 2.0 * math.tan(edge + math.atan(0.6 / 2.0))
-    assert c._target_y == pytest.approx(want, rel=0.1)
+    want = 2.0 * (W / 2 - 200) / 320.0 + 0.6
+    assert c._target_y == pytest.approx(want, rel=0.02)
     # the wall's edge (0.73 m left of the start, 2 m ahead) moves right in the view as the
     # drone moves left; it goes forward once at the target with the way clear
     edge_y = 2.0 * math.tan(edge)
@@ -74,6 +74,22 @@ def test_a_wall_with_a_gap_on_the_left_is_taken_and_the_move_is_bounded_by_it() 
     forward_at = next(i for i, o in enumerate(outs) if o.command is Command.FORWARD)
     assert c.y_m < want + 0.4  # bounded by the wall's visible edge, not by time
     assert forward_at > 0
+
+
+def test_a_gap_off_the_axis_is_as_wide_as_its_edges_are_apart_at_the_obstacle_s_depth() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
+    c = GapController(cfg)
+    # a wall 2 m ahead with a gap from 14 to 41 degrees right (x = 400-600 px): 0.5-1.75 m
+    # right of the line of flight at the wall, 1.25 m across, where the footprint needs 1.2;
+    # seen 27 degrees wide, where the footprint subtends 33 degrees straight ahead
+    wall = [_ob(0, 400, 1.0, ttc_s=2.0), _ob(600, W, 1.0, ttc_s=2.0)]
+    shift = c.gap_shift(sector_threat(wall, W, cfg), wall, W)
+    assert shift is not None
+    left, right = 2.0 * (W / 2 - 400) / 320.0, 2.0 * (W / 2 - 600) / 320.0
+    assert right + 0.6 - 1e-9 <= shift <= left - 0.6 + 1e-9  # the footprint between the edges
+    # 1.1 m across is too narrow
+    wall = [_ob(0, 400, 1.0, ttc_s=2.0), _ob(580, W, 1.0, ttc_s=2.0)]
+    assert c.gap_shift(sector_threat(wall, W, cfg), wall, W) is None
 
 
 def test_everything_blocked_hovers_then_turns_toward_the_course() -> None:

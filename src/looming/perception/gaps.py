@@ -8,9 +8,10 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
 
 * **free space per column**: each obstacle's threat is spread over the image columns its box
   covers (a column is blocked at ``off_threshold``). The vehicle needs ``footprint_m`` to either
-  side at the obstacle's distance (its time to contact times the cruise speed): an angle. A gap
-  is a run of unblocked columns at least that wide, or one at the edge of the view (the way past
-  the obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
+  side at the obstacle's distance (its time to contact times the cruise speed). A gap is a run
+  of unblocked columns whose edges, placed at that distance along their bearings, are that far
+  apart (off the axis a metre subtends less), or one at the edge of the view (the way past the
+  obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
   and the distance from the course it leaves the vehicle at), and sets a **target offset**: the
   move that puts the footprint inside the gap at the obstacle's distance. The avoidance ends at
   the target once the centre has stayed clear ``settle_s``, and not before the target even when
@@ -208,19 +209,19 @@ class GapController(Controller):
         blocked |= unknown_columns(obstacles, width_px)
         if not blocked.any():
             return 0.0
-        ang = np.arctan((width_px / 2.0 - edges) / self._focal_px(width_px))  # left positive
+        # each column edge's lateral offset at the obstacles' depth (left positive): a gap is
+        # as wide as the footprint when the footprint fits between its edges at that depth,
+        # whatever its bearing (off the axis a metre subtends a smaller angle)
         d = self._distance_m(obstacles)
-        half = math.atan(c.footprint_m / d)
+        lateral = d * (width_px / 2.0 - edges) / self._focal_px(width_px)
         best: tuple[float, float] | None = None
         for a, b in free_runs(blocked):
-            left, right = float(ang[a]), float(ang[b])
-            open_l, open_r = a == 0, b == COLUMNS
-            hi = left + half if open_l else left - half  # beyond the view's edge: it goes on
-            lo = right - half if open_r else right + half
+            # beyond the view's edge the run goes on
+            hi = math.inf if a == 0 else float(lateral[a]) - c.footprint_m
+            lo = -math.inf if b == COLUMNS else float(lateral[b]) + c.footprint_m
             if hi < lo:
                 continue  # narrower than the footprint
-            bearing = min(max(0.0, lo), hi)
-            shift = d * math.tan(bearing)
+            shift = min(max(0.0, lo), hi)
             if shift * self._forbid > 0.05:
                 continue  # back toward what the last avoidance passed and is beside it now
             cost = abs(self.y_m + shift) + 0.5 * abs(shift)
