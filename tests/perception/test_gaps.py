@@ -384,3 +384,25 @@ def test_off_the_course_no_gap_toward_it_while_what_was_seen_beside_is_not_passe
     c._side_until = -math.inf
     left_wall = [_ob(0, 520, 1.0, ttc_s=2.0)]
     assert c.decide(sector_threat(left_wall, W, cfg), left_wall, W, 5.1).command is Command.RIGHT
+
+
+def test_turned_a_sideways_move_goes_the_gap_s_shift_across_the_heading() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6,
+                         settle_s=0.0)
+    c = GapController(cfg)
+    c.yaw_rad = math.radians(60.0)  # after a hover and turn
+    # a car 2 m ahead over the centre and the left; the way is right of x = 400 px
+    car = [_ob(0, 400, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(car, W, cfg), car, W, 0.0).command is Command.RIGHT
+    shift = c.gap_shift(sector_threat(car, W, cfg), car, W)
+    assert shift is not None and shift < -0.5
+    x0, y0, t = c.x_m, c.y_m, 1 / 15
+    while c.state is Command.RIGHT and t < 10.0:
+        c.decide(Threat(), [], W, t)
+        t += 1 / 15
+    assert c.state is Command.FORWARD
+    # the move is the shift across the heading (1/15 s of it a frame: one frame's overshoot),
+    # not the shift across the course, which at 60 degrees is twice as far and half of it back
+    # along the course
+    moved = math.hypot(c.x_m - x0, c.y_m - y0)
+    assert moved == pytest.approx(abs(shift), abs=cfg.avoid_lateral_mps / 15 + 0.06)

@@ -140,7 +140,8 @@ class GapController(Controller):
         self.x_m = self.y_m = self.yaw_rad = 0.0  # dead reckoning; the course is y = 0, yaw 0
         self._t: float | None = None
         self._v = Velocity()
-        self._target_y: float | None = None  # the avoidance's target offset, m
+        # the avoidance's target, along the body's left axis (:meth:`_across`), m
+        self._target_y: float | None = None
         self._return_after_x = math.inf  # course return allowed once x passes this, m
         # after a hover and turn, back to the course's heading once x passes this (the depth of
         # what blocked the way: the turn's heading has put the footprint beside its end), m
@@ -167,6 +168,11 @@ class GapController(Controller):
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
         return focal_px(width_px, self.cfg.hfov_deg)
+
+    def _across(self) -> float:
+        """The position along the body's left axis, m: what a sideways move changes (the
+        offset from the course only while the heading is the course's)."""
+        return -math.sin(self.yaw_rad) * self.x_m + math.cos(self.yaw_rad) * self.y_m
 
     def _speed_mps(self) -> float:
         """The forward speed flown: the cruise speed, or a part of it after a hover and turn."""
@@ -224,7 +230,7 @@ class GapController(Controller):
             shift = min(max(0.0, lo), hi)
             if shift * self._forbid > 0.05:
                 continue  # back toward what the last avoidance passed and is beside it now
-            cost = abs(self.y_m + shift) + 0.5 * abs(shift)
+            cost = abs(self.y_m + shift * math.cos(self.yaw_rad)) + 0.5 * abs(shift)
             if best is None or cost < best[0]:
                 best = (cost, shift)
         return None if best is None else best[1]
@@ -255,10 +261,10 @@ class GapController(Controller):
             if passing:
                 assert self._passed_side is not None
                 side = self._passed_side
-            self._target_y = self.y_m + (1.0 if side is Command.LEFT else -1.0) * \
+            self._target_y = self._across() + (1.0 if side is Command.LEFT else -1.0) * \
                 self.cfg.footprint_m
             return side
-        self._target_y = self.y_m + shift
+        self._target_y = self._across() + shift
         return Command.LEFT if shift > 0 else Command.RIGHT
 
     def _remembered(self, side: Command, t_s: float) -> Command:
@@ -314,10 +320,11 @@ class GapController(Controller):
                 # still blocked: re-aim at the gap this way if it is still seen ahead
                 shift = self.gap_shift(threat, obstacles, width_px)
                 if shift is not None and shift * side > 0.05:
-                    self._target_y = self.y_m + shift
+                    self._target_y = self._across() + shift
             if abs(self.y_m) > c.max_detour_m and threat.centre >= c.off_threshold:
                 return self._stop(t_s, obstacles)  # larger than it looked: look around
-            reached = self._target_y is not None and (self._target_y - self.y_m) * side <= 0.05
+            reached = (self._target_y is not None
+                       and (self._target_y - self._across()) * side <= 0.05)
             if reached and threat.centre < c.off_threshold:
                 if self._settled_since is None:
                     self._settled_since = t_s
@@ -333,7 +340,7 @@ class GapController(Controller):
         # forward: the thesis's rule ended the avoidance; not before the target offset
         if before in (Command.LEFT, Command.RIGHT) and self._target_y is not None:
             side = 1.0 if before is Command.LEFT else -1.0
-            if (self._target_y - self.y_m) * side > 0.05:
+            if (self._target_y - self._across()) * side > 0.05:
                 self.state = before  # and forward as soon as the target is reached
                 self._side, self._side_until = None, -math.inf
                 self._clear_since = t_s - c.hold_s
