@@ -406,3 +406,25 @@ def test_turned_a_sideways_move_goes_the_gap_s_shift_across_the_heading() -> Non
     # along the course
     moved = math.hypot(c.x_m - x0, c.y_m - y0)
     assert moved == pytest.approx(abs(shift), abs=cfg.avoid_lateral_mps / 15 + 0.06)
+
+
+def test_turned_the_depths_count_along_the_course() -> None:
+    # after a hover and turn to 60 degrees, a car 2 m ahead along the heading stands 1 m further
+    # along the course: once the move past it is done, the heading comes back there (not 2 m
+    # and pass_depth_m further on, which along 60 degrees is 8 m of flight further from the
+    # course), and the slide back waits until pass_depth_m beyond that
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6,
+                         settle_s=0.0, pass_depth_m=2.0)
+    c = GapController(cfg)
+    c.yaw_rad = math.radians(60.0)
+    car = [_ob(0, 400, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(car, W, cfg), car, W, 0.0).command is Command.RIGHT
+    x0, t, back = c.x_m, 1 / 15, None
+    while t < 20.0 and back is None:
+        out = c.decide(Threat(), [], W, t)
+        if out.command is Command.FORWARD and out.velocity.yaw_rate_radps < 0:
+            back = c.x_m
+        t += 1 / 15
+    assert back is not None
+    assert x0 + 2.0 * math.cos(math.radians(60.0)) - 0.1 <= back < x0 + 2.0
+    assert c._return_after_x == pytest.approx(x0 + 1.0 + 2.0)

@@ -24,7 +24,8 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   depth it stopped short of, the heading has put the footprint beside the end of what blocked
   the view, and it turns back to the course's heading there;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
-  (y = 0, the start's heading) and the heading. Once the vehicle has flown ``pass_depth_m``
+  (y = 0, the start's heading) and the heading; a depth measured along a turned heading counts
+  along the course by the heading's cosine (with its offset, for what is seen beside). Once the vehicle has flown ``pass_depth_m``
   beyond where the avoided obstacle stood, it slides back toward the course at
   ``return_lateral_mps`` once that side has looked free for :data:`RETURN_CLEAR_S` and nothing
   approaching off the course (a cell of the space stage, a group of tracked points) stands in
@@ -252,9 +253,11 @@ class GapController(Controller):
             self._forbid = 0.0
             shift = self.gap_shift(threat, obstacles, width_px)
         self._forbid = 0.0
-        d = self._distance_m(obstacles)
-        self._return_after_x = self.x_m + d + self.cfg.pass_depth_m
-        self._heading_after_x = math.inf
+        # the obstacle's depth along the course (the distance is along the heading)
+        depth = self._distance_m(obstacles) * math.cos(self.yaw_rad)
+        self._return_after_x = self.x_m + depth + self.cfg.pass_depth_m
+        # turned after a hover and turn, the heading comes back once level with it
+        self._heading_after_x = self.x_m + depth
         self._no_gap = shift is None
         if shift is None or abs(shift) < 0.05:
             side = super()._direction(threat, obstacles, width_px)
@@ -412,7 +415,10 @@ class GapController(Controller):
                 continue  # wholly on the other side
             depth = ob.ttc_s * speed
             if depth * math.tan(max(0.0, lo)) <= reach:
-                out = max(out, self.x_m + depth + c.pass_depth_m)
+                # its near edge's depth along the course (the heading may be turned)
+                left = depth * math.tan(lo) * toward
+                along = depth * math.cos(self.yaw_rad) - left * math.sin(self.yaw_rad)
+                out = max(out, self.x_m + along + c.pass_depth_m)
         return out
 
     def _return_blocked(self, obstacles: Sequence[Obstacle], width_px: int) -> bool:
@@ -460,8 +466,9 @@ class GapController(Controller):
             self._stop_since = None
             self._clear_since = None
             self._target_y = None
-            self._return_after_x = self.x_m + self._stop_distance_m + c.pass_depth_m
-            self._heading_after_x = self.x_m + self._stop_distance_m
+            depth = self._stop_distance_m * math.cos(self._yaw_at_stop)  # along the course
+            self._return_after_x = self.x_m + depth + c.pass_depth_m
+            self._heading_after_x = self.x_m + depth
             self._probe_until = t_s + PROBE_S  # blind along the new heading: slowly at first
             return self._out(Command.FORWARD, Velocity(self._speed_mps()))
         limit = math.radians(c.scan_max_deg)
