@@ -92,6 +92,25 @@ def test_a_gap_off_the_axis_is_as_wide_as_its_edges_are_apart_at_the_obstacle_s_
     assert c.gap_shift(sector_threat(wall, W, cfg), wall, W) is None
 
 
+def test_a_gap_s_edges_stand_at_the_depth_of_what_bounds_each() -> None:
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6,
+                         ttc_threat_s=3.0)
+    c = GapController(cfg)
+    # a fence's end 2 m ahead over the left and centre (x < 400 px: 0.5 m right of the line
+    # of flight), a bin 5 m ahead from 37 degrees right (x = 560 px): at the fence's depth the
+    # two would be 1.0 m apart, too narrow for the footprint; the bin, at its own depth, stands
+    # 3.75 m right, and the gap between them is taken with the footprint past the fence's end
+    view = [_ob(0, 400, 1.0, ttc_s=2.0), _ob(560, W, 1.0, ttc_s=5.0)]
+    shift = c.gap_shift(sector_threat(view, W, cfg), view, W)
+    assert shift is not None
+    fence, b = 2.0 * (W / 2 - 400) / 320.0, 5.0 * (W / 2 - 560) / 320.0
+    assert b + 0.6 <= shift <= fence - 0.6 + 1e-9
+    assert shift == pytest.approx(fence - 0.6)  # the least move
+    # the bin as near as the fence: no gap
+    view = [_ob(0, 400, 1.0, ttc_s=2.0), _ob(560, W, 1.0, ttc_s=2.0)]
+    assert c.gap_shift(sector_threat(view, W, cfg), view, W) is None
+
+
 def test_everything_blocked_hovers_then_turns_toward_the_course() -> None:
     cfg = DecisionConfig(strategy="gaps", stop_hover_s=0.5, scan_yaw_rate_radps=0.5)
     c = GapController(cfg)
@@ -428,3 +447,40 @@ def test_turned_the_depths_count_along_the_course() -> None:
     assert back is not None
     assert x0 + 2.0 * math.cos(math.radians(60.0)) - 0.1 <= back < x0 + 2.0
     assert c._return_after_x == pytest.approx(x0 + 1.0 + 2.0)
+
+
+def test_a_column_not_measured_lies_at_the_depth_of_its_measured_neighbour() -> None:
+    # the fence's mouth: the fence's end 2 m ahead over the left and centre (to 240 px, 0.5 m
+    # left of the line of flight), measured free beyond it to 420 px, then columns the space
+    # stage did not measure (plain), and at the view's edge the fence's far part 3.2 s away
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6)
+    fence = [dataclasses.replace(_cell(x, x + 40, 100, 2.0, on_course=True), threat=1.0)
+             for x in range(0, 240, 40)]
+    free = [_cell(x, x + 20, 100, math.inf) for x in range(240, 420, 20)]
+    far = [_cell(560, 640, 100, 3.2)]
+    seen = [*fence, *free, *far]
+    assert unknown_columns(seen, W)[42:56].all()
+    c = GapController(cfg)
+    shift = c.gap_shift(sector_threat(seen, W, cfg), seen, W)
+    # at the fence's depth the unmeasured edge (420 px) would stand 0.6 m right, and the
+    # footprint would not fit; at the far part's depth it stands 1.0 m right, and it does
+    assert shift is not None
+    assert 3.2 * (W / 2 - 420) / 320.0 + 0.6 <= shift <= 2.0 * (W / 2 - 240) / 320.0 - 0.6
+
+
+def test_the_slide_back_waits_for_what_its_near_edge_puts_in_its_way() -> None:
+    # left of the course (0.85 m), the slide back goes right and reaches 1.45 m right with the
+    # footprint: a cell from 30 to 41 degrees right, 1.9 s ahead (off the course), has its near
+    # edge 1.1 m right of the line of flight and its far edge 1.65 m. Its near edge is in the
+    # slide's way: once it is beside, out of view, the slide waits until the drone has flown
+    # past its depth and pass_depth_m (1 m)
+    cfg, c = _past_a_tree(300, 380)
+    x0 = int(W / 2 + 320 * math.tan(math.radians(30.0)))
+    assert 1.9 * (x0 - W / 2) / 320.0 < c.y_m + cfg.footprint_m < 1.9 * (600 - W / 2) / 320.0
+    cell = [_cell(x0, 600, 100, 1.9)]
+    c.decide(sector_threat(cell, W, cfg), cell, W, 5.0)
+    x_seen = c.x_m
+    outs = _fly(c, [], 5.0 + 1 / 15, 9.0)
+    first = next(i for i, o in enumerate(outs) if o.velocity.vy_mps < 0)
+    assert (first + 1) / 15 * cfg.cruise_mps >= 1.9 + 1.0 - 0.2
+    assert c.x_m > x_seen + 2.9

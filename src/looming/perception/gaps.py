@@ -9,11 +9,13 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
 * **free space per column**: each obstacle's threat is spread over the image columns its box
   covers (a column is blocked at ``off_threshold``). The vehicle needs ``footprint_m`` to either
   side at the obstacle's distance (its time to contact times the cruise speed). A gap is a run
-  of unblocked columns whose edges, placed at that distance along their bearings, are that far
-  apart (off the axis a metre subtends less), or one at the edge of the view (the way past the
-  obstacle's end). An avoidance goes toward the gap that costs the least (the sideways move,
-  and the distance from the course it leaves the vehicle at), and sets a **target offset**: the
-  move that puts the footprint inside the gap at the obstacle's distance. The avoidance ends at
+  of unblocked columns whose edges, each placed along its bearing at the distance of what
+  bounds it (a column not measured at its nearest measured neighbour's, the window ahead at the
+  nearest threat's), are that far apart (off the axis a metre subtends less), or one at the
+  edge of the view (the way past the obstacle's end). An avoidance goes toward the gap that
+  costs the least (the sideways move, and the distance from the course it leaves the vehicle
+  at), and sets a **target offset**: the move that puts the footprint inside the gap at the
+  obstacle's distance. The avoidance ends at
   the target once the centre has stayed clear ``settle_s``, and not before the target even when
   the thesis's rule (clear for ``hold_s``) would end it: the move is bounded by the obstacle's
   measured extent (and ``max_detour_m``), not by how long the threat lingers;
@@ -25,8 +27,9 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   the view, and it turns back to the course's heading there;
 * **the course**: dead reckoning of the commands sent gives the offset from the course line
   (y = 0, the start's heading) and the heading; a depth measured along a turned heading counts
-  along the course by the heading's cosine (with its offset, for what is seen beside). Once the vehicle has flown ``pass_depth_m``
-  beyond where the avoided obstacle stood, it slides back toward the course at
+  along the course by the heading's cosine (with its offset, for what is seen beside). Once
+  the vehicle has flown ``pass_depth_m`` beyond where the avoided obstacle stood, it slides
+  back toward the course at
   ``return_lateral_mps`` once that side has looked free for :data:`RETURN_CLEAR_S` and nothing
   approaching off the course (a cell of the space stage, a group of tracked points) stands in
   the slide's way, goes on steadily while that side stays
@@ -189,13 +192,49 @@ class GapController(Controller):
         ttc = min(ttcs) if ttcs else c.ttc_threat_s
         return max(0.5, min(ttc, 2.0 * c.ttc_threat_s) * max(self._speed_mps(), 0.2))
 
+    def _column_distance(self, obstacles: Sequence[Obstacle], width_px: int, forward: bool,
+                         unknown: np.ndarray | None = None) -> np.ndarray:
+        """``(COLUMNS,)`` how far what blocks each column is: the nearest of the obstacles
+        that block it, each at its own time to contact times the speed flown (as
+        :meth:`_distance_m`); at the nearest threat's distance: the window ahead (a window
+        28 degrees wide, not an obstacle's extent: at its own depth its edges would claim more
+        metres the farther what it sees), an obstacle with no time to contact, and a column
+        blocked by no obstacle of its own (a sector's lost-track cue, a column the space stage
+        did not see)."""
+        c = self.cfg
+        speed = max(self._speed_mps(), 0.2)
+        nearest = self._distance_m(obstacles)
+        out = np.full(COLUMNS, math.inf)
+        for ob in obstacles:
+            own = column_threat([ob], width_px, ttc_threat_s=c.ttc_threat_s)
+            if forward:
+                own = np.maximum(own, column_threat([ob], width_px, ttc_threat_s=c.ttc_threat_s,
+                                                    within_s=c.ttc_threat_s, kinds=("points",)))
+            mask = own >= c.off_threshold
+            if not mask.any():
+                continue
+            far = (max(0.5, min(ob.ttc_s, 2.0 * c.ttc_threat_s) * speed)
+                   if ob.kind != "ahead" and math.isfinite(ob.ttc_s) and ob.ttc_s > 0
+                   else nearest)
+            out[mask] = np.minimum(out[mask], far)
+        if unknown is not None and unknown.any():
+            # a column the space stage did not measure lies at the depth of the nearest column
+            # that something blocks at a depth of its own (a plain stretch of what it sees)
+            own = np.flatnonzero(np.isfinite(out))
+            if own.size:
+                for i in np.flatnonzero(unknown & ~np.isfinite(out)):
+                    out[i] = out[own[np.argmin(np.abs(own - i))]]
+        out[~np.isfinite(out)] = nearest
+        return out
+
     def gap_shift(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
                   ) -> float | None:
         """The sideways move (m, left positive) that puts the footprint in the cheapest gap at
         the obstacles' distance; 0 when the way ahead is free, ``None`` when no gap is seen."""
         c = self.cfg
         col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
-        if self.state is Command.FORWARD:
+        forward = self.state is Command.FORWARD
+        if forward:
             # flying straight, a group of tracked points off the course that will be reached
             # within ttc_threat_s blocks its columns too: a car's low boot beyond its cabin,
             # below the space stage's cells' middle, is seen by its corners (moving sideways,
@@ -213,19 +252,21 @@ class GapController(Controller):
         c0 = width_px * (1.0 - c.centre_width) / 2.0
         floor = np.asarray(extra)[np.digitize(mid, [c0, width_px - c0])]
         blocked = np.maximum(col, floor) >= c.off_threshold
-        blocked |= unknown_columns(obstacles, width_px)
+        unknown = unknown_columns(obstacles, width_px)
+        blocked |= unknown
         if not blocked.any():
             return 0.0
-        # each column edge's lateral offset at the obstacles' depth (left positive): a gap is
-        # as wide as the footprint when the footprint fits between its edges at that depth,
-        # whatever its bearing (off the axis a metre subtends a smaller angle)
-        d = self._distance_m(obstacles)
-        lateral = d * (width_px / 2.0 - edges) / self._focal_px(width_px)
+        # a run's edges placed at the depth of what bounds them, along their bearings (left
+        # positive): a gap is as wide as the footprint when the footprint fits between them,
+        # whatever its bearing (off the axis a metre subtends a smaller angle) and however far
+        # each side stands (a bin beyond a fence's end bounds the gap at its own depth)
+        depth = self._column_distance(obstacles, width_px, forward, unknown)
+        bearing = (width_px / 2.0 - edges) / self._focal_px(width_px)
         best: tuple[float, float] | None = None
         for a, b in free_runs(blocked):
             # beyond the view's edge the run goes on
-            hi = math.inf if a == 0 else float(lateral[a]) - c.footprint_m
-            lo = -math.inf if b == COLUMNS else float(lateral[b]) + c.footprint_m
+            hi = math.inf if a == 0 else float(depth[a - 1] * bearing[a]) - c.footprint_m
+            lo = -math.inf if b == COLUMNS else float(depth[b] * bearing[b]) + c.footprint_m
             if hi < lo:
                 continue  # narrower than the footprint
             shift = min(max(0.0, lo), hi)
@@ -410,13 +451,14 @@ class GapController(Controller):
             # the box's bearings (left positive); its edge nearest the line of flight
             a = math.atan((width_px / 2.0 - x) / focal)
             b = math.atan((width_px / 2.0 - (x + w)) / focal)
-            lo, hi = min(a, b) * toward, max(a, b) * toward
+            # in the course side's sense (toward it positive): the nearer and the farther edge
+            lo, hi = sorted((a * toward, b * toward))
             if hi <= 0.0:
                 continue  # wholly on the other side
             depth = ob.ttc_s * speed
             if depth * math.tan(max(0.0, lo)) <= reach:
                 # its near edge's depth along the course (the heading may be turned)
-                left = depth * math.tan(lo) * toward
+                left = depth * math.tan(max(0.0, lo)) * toward
                 along = depth * math.cos(self.yaw_rad) - left * math.sin(self.yaw_rad)
                 out = max(out, self.x_m + along + c.pass_depth_m)
         return out
