@@ -199,9 +199,10 @@ def test_a_return_goes_on_steadily_and_waits_for_a_side_that_flickers() -> None:
     # on with each flicker of a side's threat between off_ and on_threshold left them blind
     cfg = DecisionConfig(strategy="gaps", pass_depth_m=1.0, return_lateral_mps=0.4)
     c = GapController(cfg)
-    _fly(c, [_ob(300, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)
+    _fly(c, [_ob(280, 380, 1.0, ttc_s=2.0)], 0.0, 0.3)
     _fly(c, [], 0.3, 5.0)
-    assert c.y_m > 0.5 and c.decide(Threat(), [], W, 5.0).velocity.vy_mps < 0  # returning
+    # far enough off the course that the slide goes at return_lateral_mps throughout
+    assert c.y_m > 0.75 and c.decide(Threat(), [], W, 5.0).velocity.vy_mps < 0  # returning
     flicker = [Threat(0.0, 0.0, 0.35 if i % 2 else 0.0) for i in range(12)]
     vys = [c.decide(th, [], W, 5.0 + (i + 1) / 15).velocity.vy_mps
            for i, th in enumerate(flicker)]
@@ -484,3 +485,24 @@ def test_the_slide_back_waits_for_what_its_near_edge_puts_in_its_way() -> None:
     first = next(i for i, o in enumerate(outs) if o.velocity.vy_mps < 0)
     assert (first + 1) / 15 * cfg.cruise_mps >= 1.9 + 1.0 - 0.2
     assert c.x_m > x_seen + 2.9
+
+
+def test_a_move_under_way_keeps_its_target_and_goes_on_while_the_centre_is_blocked() -> None:
+    # moving sideways, what the camera sees translates and its parallax reads as growth: the
+    # target set at the start is not re-aimed on the way; the move goes on past it while the
+    # centre stays blocked, and ends once the centre is clear
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6,
+                         settle_s=0.0)
+    c = GapController(cfg)
+    wall = [_ob(204, W, 1.0, ttc_s=2.0)]
+    assert c.decide(sector_threat(wall, W, cfg), wall, W, 0.0).command is Command.LEFT
+    target = c._target_y
+    assert target is not None
+    wider = [_ob(100, W, 1.0, ttc_s=1.0)]  # a growth the move's parallax gives
+    t = 1 / 15
+    while c._across() < target + 0.3:
+        assert c.decide(sector_threat(wider, W, cfg), wider, W, t).command is Command.LEFT
+        assert c._target_y == pytest.approx(target)
+        t += 1 / 15
+    outs = _fly(c, [], t, t + 1.0)
+    assert outs[-1].command is Command.FORWARD

@@ -360,11 +360,10 @@ class GapController(Controller):
             return self._stop(t_s, obstacles)
         if cmd in (Command.LEFT, Command.RIGHT):
             side = 1.0 if cmd is Command.LEFT else -1.0
-            if before is cmd and threat.centre >= c.on_threshold:
-                # still blocked: re-aim at the gap this way if it is still seen ahead
-                shift = self.gap_shift(threat, obstacles, width_px)
-                if shift is not None and shift * side > 0.05:
-                    self._target_y = self._across() + shift
+            # the target is not re-aimed on the way: moving sideways, what the camera sees
+            # translates, and the growth its parallax gives the window ahead and the groups of
+            # points is no time to contact (the space stage measures nothing then); while the
+            # centre stays blocked the move goes on past the target anyway
             if abs(self.y_m) > c.max_detour_m and threat.centre >= c.off_threshold:
                 return self._stop(t_s, obstacles)  # larger than it looked: look around
             reached = (self._target_y is not None
