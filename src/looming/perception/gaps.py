@@ -192,8 +192,22 @@ class GapController(Controller):
         ttc = min(ttcs) if ttcs else c.ttc_threat_s
         return max(0.5, min(ttc, 2.0 * c.ttc_threat_s) * max(self._speed_mps(), 0.2))
 
-    def _column_distance(self, obstacles: Sequence[Obstacle], width_px: int, forward: bool,
-                         unknown: np.ndarray | None = None) -> np.ndarray:
+    def _blocking(self, obstacles: Sequence[Obstacle], width_px: int) -> np.ndarray:
+        """``(COLUMNS,)`` the threat the gap search reads in each column: the obstacles', a cell
+        of the space stage off the course by its own expansion, and flying straight, a group of
+        tracked points off the course that will be reached within ``ttc_threat_s`` (a car's low
+        boot beyond its cabin, below the space stage's cells' middle, is seen by its corners;
+        moving sideways, a group's growth tells no time to contact)."""
+        c = self.cfg
+        col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
+        if self.state is Command.FORWARD:
+            col = np.maximum(col, column_threat(obstacles, width_px,
+                                                ttc_threat_s=c.ttc_threat_s,
+                                                within_s=c.ttc_threat_s, kinds=("points",)))
+        return col
+
+    def _column_distance(self, obstacles: Sequence[Obstacle], width_px: int,
+                         unknown: np.ndarray) -> np.ndarray:
         """``(COLUMNS,)`` how far what blocks each column is: the nearest of the obstacles
         that block it, each at its own time to contact times the speed flown (as
         :meth:`_distance_m`); at the nearest threat's distance: the window ahead (a window
@@ -206,18 +220,14 @@ class GapController(Controller):
         nearest = self._distance_m(obstacles)
         out = np.full(COLUMNS, math.inf)
         for ob in obstacles:
-            own = column_threat([ob], width_px, ttc_threat_s=c.ttc_threat_s)
-            if forward:
-                own = np.maximum(own, column_threat([ob], width_px, ttc_threat_s=c.ttc_threat_s,
-                                                    within_s=c.ttc_threat_s, kinds=("points",)))
-            mask = own >= c.off_threshold
+            mask = self._blocking([ob], width_px) >= c.off_threshold
             if not mask.any():
                 continue
             far = (max(0.5, min(ob.ttc_s, 2.0 * c.ttc_threat_s) * speed)
                    if ob.kind != "ahead" and math.isfinite(ob.ttc_s) and ob.ttc_s > 0
                    else nearest)
             out[mask] = np.minimum(out[mask], far)
-        if unknown is not None and unknown.any():
+        if unknown.any():
             # a column the space stage did not measure lies at the depth of the nearest column
             # that something blocks at a depth of its own (a plain stretch of what it sees)
             own = np.flatnonzero(np.isfinite(out))
@@ -232,16 +242,7 @@ class GapController(Controller):
         """The sideways move (m, left positive) that puts the footprint in the cheapest gap at
         the obstacles' distance; 0 when the way ahead is free, ``None`` when no gap is seen."""
         c = self.cfg
-        col = column_threat(obstacles, width_px, ttc_threat_s=c.ttc_threat_s)
-        forward = self.state is Command.FORWARD
-        if forward:
-            # flying straight, a group of tracked points off the course that will be reached
-            # within ttc_threat_s blocks its columns too: a car's low boot beyond its cabin,
-            # below the space stage's cells' middle, is seen by its corners (moving sideways,
-            # a group's growth tells no time to contact)
-            col = np.maximum(col, column_threat(obstacles, width_px,
-                                                ttc_threat_s=c.ttc_threat_s,
-                                                within_s=c.ttc_threat_s, kinds=("points",)))
+        col = self._blocking(obstacles, width_px)
         # a sector whose threat is more than its obstacles' (the lost-track cue) counts whole
         own = sector_threat(obstacles, width_px, c)
         extra = [t if t > o + 1e-6 else 0.0 for t, o in zip(
@@ -260,7 +261,7 @@ class GapController(Controller):
         # positive): a gap is as wide as the footprint when the footprint fits between them,
         # whatever its bearing (off the axis a metre subtends a smaller angle) and however far
         # each side stands (a bin beyond a fence's end bounds the gap at its own depth)
-        depth = self._column_distance(obstacles, width_px, forward, unknown)
+        depth = self._column_distance(obstacles, width_px, unknown)
         bearing = (width_px / 2.0 - edges) / self._focal_px(width_px)
         best: tuple[float, float] | None = None
         for a, b in free_runs(blocked):
