@@ -10,6 +10,7 @@ import pytest
 from looming.config import Config, DecisionConfig, build
 from looming.perception.decision import Controller, make_controller, sector_threat
 from looming.perception.gaps import (
+    GAP_MEMORY_S,
     RETURN_CLEAR_S,
     GapController,
     column_threat,
@@ -506,3 +507,41 @@ def test_a_move_under_way_keeps_its_target_and_goes_on_while_the_centre_is_block
         t += 1 / 15
     outs = _fly(c, [], t, t + 1.0)
     assert outs[-1].command is Command.FORWARD
+
+
+def _wall_with_its_gap_at_the_view_s_edge() -> list[Obstacle]:
+    """A wall 2 m ahead from 0.5 m left of the line of flight (x = 160 px) to the right; left
+    of it the space stage measured the band about the horizon from x = 40 to 160 px, clear,
+    and not at the view's edge (x < 40 px): the footprint beside the wall's end reaches out
+    of what is seen clear."""
+    cells = [_cell(x, x + 40, 0, math.inf) for x in range(0, W, 40)]
+    cells += [_cell(x, x + 40, 100, math.inf) for x in range(40, 160, 40)]
+    return [_ob(160, W, 1.0, ttc_s=2.0), *cells]
+
+
+def test_an_avoidance_that_sees_no_gap_takes_the_one_seen_a_moment_before() -> None:
+    # approaching, the wall's end was 1.0 m left of the line of flight at 4 m (x = 240 px):
+    # the footprint fits beside it, 1.6 m left; at 2 m, where the avoidance begins, the same
+    # place is at the view's edge and not seen clear. Without the memory it hovers and turns
+    cfg = DecisionConfig(strategy="gaps", cruise_mps=1.0, hfov_deg=90.0, footprint_m=0.6,
+                         ttc_threat_s=3.0)
+    far = [_ob(240, W, 0.4, ttc_s=4.0)]  # under on_threshold: flying on
+    near = _wall_with_its_gap_at_the_view_s_edge()
+    c = GapController(cfg)
+    assert c.gap_shift(sector_threat(near, W, cfg), near, W) is None
+    outs = _fly(c, far, 0.0, 0.4)
+    assert all(o.command is Command.FORWARD for o in outs)
+    out = c.decide(sector_threat(near, W, cfg), near, W, 0.4)
+    assert out.command is Command.LEFT
+    assert c._target_y == pytest.approx(4.0 * 80 / 320 + 0.6, abs=0.05)
+    # seen longer ago than GAP_MEMORY_S (the view clear since): no gap, a hover
+    c = GapController(cfg)
+    _fly(c, far, 0.0, 0.4)
+    _fly(c, [], 0.4, 0.4 + GAP_MEMORY_S + 0.2)
+    t = 0.4 + GAP_MEMORY_S + 0.2
+    assert c.decide(sector_threat(near, W, cfg), near, W, t).command is Command.STOP
+    # seen on one frame of the last GAP_MEMORY_S only: noise, a hover
+    c = GapController(cfg)
+    _fly(c, [], 0.0, 0.4)
+    _fly(c, far, 0.4, 0.45)
+    assert c.decide(sector_threat(near, W, cfg), near, W, 0.5).command is Command.STOP

@@ -38,6 +38,11 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
   What it saw approaching within the slide's way is beside it later, out of view: the slide
   waits until the vehicle has flown ``pass_depth_m`` beyond the depth its time to contact gave,
   and until then a new avoidance takes a gap toward the course only when no other is seen;
+* **a gap seen a moment before**: flying straight toward a wide obstacle, a gap beside the
+  course slides toward the view's edge, and near the distance an avoidance begins at, its outer
+  edge leaves the view; an avoidance that sees no gap takes the one seen flying straight on at
+  least half the frames of the last :data:`GAP_MEMORY_S`, all on one side (the median of their
+  targets, in metres), before it hovers and turns;
 * **what the cells miss**: flying straight, a group of tracked points off the course that will
   be reached within ``ttc_threat_s`` blocks its columns in the gap search too (a car's boot,
   lower than its cabin, fills too little of a space-stage cell to set its growth).
@@ -46,6 +51,7 @@ works from the same inputs (the obstacle list and the sector threat), and adds:
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -68,6 +74,14 @@ PROBE_FRACTION = 0.5
 PROBE_S = 2.0
 #: an offset from the course line this small is on it: no slide back, nothing beside it, m
 ON_COURSE_M = 0.1
+#: an avoidance that sees no gap takes the one seen flying straight within this long: a gap
+#: beside the course slides toward the view's edge as the vehicle comes closer, and near the
+#: distance an avoidance begins at, its outer edge leaves the view (a 3 m gap 1.5 m off the
+#: course needs 2.7 m of depth to show the footprint beside its near edge); its target, in
+#: metres, is what it was a few frames before. Seen on at least half the frames of that time
+#: (a gap seen on a frame or two, as the stages begin to measure again, is noise), at the
+#: median of the targets they set, s
+GAP_MEMORY_S = 0.5
 
 
 def column_threat(obstacles: Sequence[Obstacle], width_px: int, columns: int = COLUMNS,
@@ -168,6 +182,9 @@ class GapController(Controller):
         self._passed_until_x = -math.inf
         self._forbid = 0.0  # the sign of the moves gap_shift leaves out (0: none)
         self._probe_until = -math.inf  # flying on slowly after a hover and turn until then, s
+        # flying straight, the frames of the last GAP_MEMORY_S: (when, the target of the gap
+        # seen then along the left axis, m, or None)
+        self._seen: deque[tuple[float, float | None]] = deque()
 
     # -- geometry ------------------------------------------------------------------------------
     def _focal_px(self, width_px: int) -> float:
@@ -283,18 +300,9 @@ class GapController(Controller):
         """Toward the cheapest gap (and set the target offset); the thesis's rule without one.
         Until what the last avoidance passed is behind, no gap is taken back toward it."""
         passing = self._passed_side is not None and self.x_m < self._passed_until_x
-        self._forbid = (-1.0 if self._passed_side is Command.LEFT else 1.0) if passing else 0.0
-        beside = (not passing and abs(self.y_m) > ON_COURSE_M and self.x_m < self._slide_after_x)
-        if beside:
-            # off the course, with something seen approaching between the line of flight and
-            # the course not yet passed (it is beside, out of view): no gap toward the course
-            # while another is seen
-            self._forbid = -math.copysign(1.0, self.y_m)
-        shift = self.gap_shift(threat, obstacles, width_px)
-        if shift is None and beside:
-            self._forbid = 0.0
-            shift = self.gap_shift(threat, obstacles, width_px)
-        self._forbid = 0.0
+        shift = self._allowed_gap(threat, obstacles, width_px)
+        if shift is None:
+            shift = self._gap_seen()  # a moment ago, its outer edge out of view now
         # the obstacle's depth along the course (the distance is along the heading)
         depth = self._distance_m(obstacles) * math.cos(self.yaw_rad)
         self._return_after_x = self.x_m + depth + self.cfg.pass_depth_m
@@ -311,6 +319,37 @@ class GapController(Controller):
             return side
         self._target_y = self._across() + shift
         return Command.LEFT if shift > 0 else Command.RIGHT
+
+    def _gap_seen(self) -> float | None:
+        """The shift to the gap seen flying straight over the last GAP_MEMORY_S, on at least
+        half its frames and on one side (the median of their targets); ``None`` without."""
+        now = self._t if self._t is not None else 0.0
+        frames = [g for t, g in self._seen if now - t <= GAP_MEMORY_S]
+        targets = [g for g in frames if g is not None]
+        if not targets or 2 * len(targets) < len(frames):
+            return None
+        shifts = np.asarray(targets) - self._across()
+        if not ((shifts > 0).all() or (shifts < 0).all()):
+            return None  # gaps either side: none seen steadily
+        return float(np.median(shifts))
+
+    def _allowed_gap(self, threat: Threat, obstacles: Sequence[Obstacle], width_px: int
+                     ) -> float | None:
+        """:meth:`gap_shift` without the moves the course rules out: until what the last
+        avoidance passed is behind, none back toward it; beside the course with something
+        seen approaching between the line of flight and the course not yet passed (it is
+        beside, out of view), none toward the course while another is seen."""
+        passing = self._passed_side is not None and self.x_m < self._passed_until_x
+        self._forbid = (-1.0 if self._passed_side is Command.LEFT else 1.0) if passing else 0.0
+        beside = (not passing and abs(self.y_m) > ON_COURSE_M and self.x_m < self._slide_after_x)
+        if beside:
+            self._forbid = -math.copysign(1.0, self.y_m)
+        shift = self.gap_shift(threat, obstacles, width_px)
+        if shift is None and beside:
+            self._forbid = 0.0
+            shift = self.gap_shift(threat, obstacles, width_px)
+        self._forbid = 0.0
+        return shift
 
     def _remembered(self, side: Command, t_s: float) -> Command:
         """The thesis's side memory, and until what the last avoidance passed is behind."""
@@ -349,6 +388,17 @@ class GapController(Controller):
         self._no_gap = False
         out = super().decide(threat, obstacles, width_px, t_s)
         cmd = out.command
+        if before is Command.FORWARD and cmd is Command.FORWARD:
+            # flying straight: the gap it would take now, for an avoidance a moment later
+            shift = self._allowed_gap(threat, obstacles, width_px)
+            target = None
+            if shift is not None and abs(shift) >= 0.05:
+                target = self._across() + shift
+            self._seen.append((t_s, target))
+            while self._seen and t_s - self._seen[0][0] > GAP_MEMORY_S:
+                self._seen.popleft()
+        elif before is not Command.FORWARD:
+            self._seen.clear()
         if (before in (Command.LEFT, Command.RIGHT) and cmd in (Command.LEFT, Command.RIGHT)
                 and cmd is not before and self._target_y is not None):
             # the thesis's rule turns back when the side it moves to looks worse; with a gap
