@@ -545,3 +545,12 @@ def test_an_avoidance_that_sees_no_gap_takes_the_one_seen_a_moment_before() -> N
     _fly(c, [], 0.0, 0.4)
     _fly(c, far, 0.4, 0.45)
     assert c.decide(sector_threat(near, W, cfg), near, W, 0.5).command is Command.STOP
+    # seen on every frame, but left and right by turns: no gap seen steadily, a hover
+    mirrored = [_ob(0, W - 240, 0.4, ttc_s=4.0)]  # the same wall's end, right of the way
+    c = GapController(cfg)
+    t = 0.0
+    for k in range(7):
+        view = far if k % 2 == 0 else mirrored
+        assert c.decide(sector_threat(view, W, cfg), view, W, t).command is Command.FORWARD
+        t += 1 / 15
+    assert c.decide(sector_threat(near, W, cfg), near, W, t).command is Command.STOP
