@@ -238,12 +238,12 @@ class Obstacle:
             "scale": _finite_or_none(self.scale, 4),
             "score": _finite_or_none(self.score, 4),
             "ttc_s": _finite_or_none(self.ttc_s, 3),
-            "near": self.near,
-            "approaching": self.approaching,
+            "near": bool(self.near),
+            "approaching": bool(self.approaching),
             "near_fraction": round(self.near_fraction, 3),
-            "n_points": self.n_points,
+            "n_points": int(self.n_points),
             "threat": round(self.threat, 4),
-            "on_course": self.on_course,
+            "on_course": bool(self.on_course),
             "kind": self.kind,
         }
 

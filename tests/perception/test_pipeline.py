@@ -102,6 +102,21 @@ def test_frame_record_has_the_documented_fields():
         assert key in ob
 
 
+def test_an_obstacle_record_is_plain_json_whatever_types_a_stage_filled_it_with():
+    # a stage computing its flags with numpy (np.bool_, np.int64) must still give a record the
+    # standard json module writes: the MCAP / Foxglove recorders use it, not a numpy-aware one
+    import json
+
+    from looming.types import Obstacle
+
+    ob = Obstacle(bbox_px=(1, 2, 3, 4), centre_px=(2.5, 4.0), n_points=np.int64(3),
+                  near=np.bool_(True), approaching=np.float64(1.2) > 1.0,
+                  on_course=np.bool_(False), kind="column")
+    rec = json.loads(json.dumps(ob.to_json()))
+    assert rec["near"] is True and rec["approaching"] is True and rec["on_course"] is False
+    assert rec["n_points"] == 3
+
+
 def test_a_wide_frame_is_worked_on_at_the_working_width_and_its_results_given_in_its_pixels():
     # the same approach at 640x480 (worked on at image.width_px, 320) and shrunk to 320x240 by
     # hand (worked on as it is): the same decisions, every position twice as large

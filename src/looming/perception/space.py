@@ -273,7 +273,7 @@ class Space(Stage[SpaceResult]):
             best = int(np.argmax(scores[c]))
             scale = refine(self.scales, scores[c], best)
             score = float(scores[c, best])
-            approaching = scale > 1.0 + 1e-3 and score - scores[c, 0] >= MIN_PEAK
+            approaching = bool(scale > 1.0 + 1e-3 and score - scores[c, 0] >= MIN_PEAK)
             ttc = dt / (scale - 1.0) if approaching else math.inf
             a0, a1 = x0 / r, x1 / r
             # the cell's edge nearest the line of flight, and the depth it measured
