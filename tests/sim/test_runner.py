@@ -118,6 +118,17 @@ def test_cli_sim_writes_results_and_plot(tmp_path) -> None:  # type: ignore[no-u
         assert key in run
     assert (out / "paths.png").stat().st_size > 1000
     assert (out / "run_0.mp4").stat().st_size > 1000
+    # a flight with no --config flies the gaps controller and says so; recorded footage keeps
+    # the schema's defaults (the thesis's sectors: gaps needs the camera to fly the commands)
+    assert (doc["config"], doc["strategy"], doc["space"]) == ("gaps", "gaps", True)
+    from looming._cli.main import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["sim", "single-tree"]).config == "gaps"
+    assert parse(["experiments"]).config == "gaps"
+    assert parse(["fly", "--vehicle", "tello", "--connect", "udp:"]).config == "gaps"
+    assert parse(["run", "clip.mp4"]).config is None
+    assert parse(["eval", "collision", "data"]).config is None
 
 
 def test_cli_bad_scenario_key_exits_2(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

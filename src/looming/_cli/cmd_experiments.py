@@ -31,7 +31,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=number(1, 256, integer=True), default=None, metavar="N",
                    help="parallel processes (default: 2, or 1 on a single core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_config_options(p, mode=False)
+    add_config_options(p, mode=False, flight=True)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -32,7 +32,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help=f"land after S seconds in the air ({MIN_DURATION_S:g} to "
                         f"{MAX_DURATION_S:g} s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_config_options(p)
+    add_config_options(p, flight=True)
     add_record_options(p)
 
 

@@ -36,7 +36,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/sim", metavar="DIR", help="output folder (default out/sim)")
     p.add_argument("--video", action="store_true", help="write DIR/run_K.mp4 with the overlays")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_config_options(p)
+    add_config_options(p, flight=True)
     add_record_options(p, runs=True)
 
 
@@ -89,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
 
     def doc(ended: str, error: str = "") -> dict[str, Any]:
         d = {"scenario": sc.name, "mode": mode.value, "seed": args.seed, "ended": ended,
+             "config": args.config or "defaults", "set": list(args.overrides),
+             "strategy": cfg.decision.strategy, "space": cfg.space.enabled,
              "runs_requested": args.runs, "summary": runner.summary_of(results),
              "runs": results}
         if error:

@@ -46,14 +46,26 @@ def kept(out: str, names: tuple[str, ...]) -> str:
     return f"kept {frames}in {out}: {', '.join(there)}"
 
 
-def add_config_options(p: argparse.ArgumentParser, mode: bool = True) -> None:
+#: the base configuration of the commands whose decisions fly the vehicle (``sim``,
+#: ``experiments``, ``fly``) when no ``--config`` is given: the controller that finds gaps and
+#: measures free space per column (docs/simulator.md). It needs the camera to move as the
+#: commands say, which recorded footage never did, so ``run``, ``eval``, ``bench`` and the ROS
+#: nodes (which may be fed a bag) start from the schema's defaults.
+FLIGHT_PRESET = "gaps"
+
+
+def add_config_options(p: argparse.ArgumentParser, mode: bool = True, flight: bool = False
+                       ) -> None:
     if mode:
         p.add_argument("--mode", default="proposed",
                        help="proposed | no-foreground | flow-only | template-only (thesis ablations)")
-    p.add_argument("--config", metavar="FILE.toml",
+    base = (f"default {FLIGHT_PRESET}: the vehicle flies the commands" if flight
+            else "default: the schema's defaults, as course")
+    p.add_argument("--config", metavar="FILE.toml", default=FLIGHT_PRESET if flight else None,
                    help="load parameters from a TOML file, or a preset by name: thesis (the method as "
                    "written), frame (every obstacle a threat, frame by frame: no collision course), "
-                   "course (the defaults)")
+                   "course (the defaults), gaps (free space per column, gaps, hover and turn, "
+                   f"the return to the course; for flights only) ({base})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="STAGE.KEY=VALUE",
                    help="override one parameter (repeatable), e.g. --set features.max_corners=400")
 

@@ -91,7 +91,8 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
     writes the runs that finished, with ``ended`` (``SIGINT``, ``SIGTERM``, ``SIGHUP``,
     ``error``) and ``runs_done`` of ``runs_planned``, then lets the exception go on; the pool's
     workers are stopped at once."""
-    cfg = to_dict(config or Config())
+    base = config or Config()
+    cfg = to_dict(base)
     names = scenarios or tuple(e[0] for e in EXPERIMENTS)
     seed_list = seeds if seeds else (seed,)
     jobs = [_Job(s, m.value, k, sd, cfg) for s in names for m in modes for sd in seed_list
@@ -106,7 +107,8 @@ def run_experiments(runs: int = 5, out: str | Path | None = None, seed: int | No
             s: {m.value: [] for m in modes} for s in names}
         for i in sorted(finished):  # in the jobs' order, whatever order they finished in
             results[jobs[i].scenario][jobs[i].mode].append(finished[i])
-        return {"runs_per_cell": runs, "seed": seed,
+        return {"runs_per_cell": runs, "seed": seed, "strategy": base.decision.strategy,
+                "space": base.space.enabled,
                 "wall_time_s": round(time.perf_counter() - t0, 1), "workers": workers,
                 "ended": ended, "runs_planned": len(jobs), "runs_done": len(finished),
                 "table": _table(names, modes, results), "results": results}
@@ -285,6 +287,10 @@ def markdown(report: dict[str, Any]) -> str:
     if any(row["experiment"] in FAULTS[1:] for row in report["table"]):
         lines += ["# Faults (through the fail-safe)", "", faults_markdown(report)]
     lines += ["# Every scenario", "", table_markdown(report)]
+    if "strategy" in report:
+        space = "on" if report.get("space") else "off"
+        lines.append(f"Controller: `{report['strategy']}` (decision.strategy), the space stage "
+                     f"{space}.")
     lines.append(f"Wall time: {report['wall_time_s']} s with {report['workers']} worker(s).")
     return "\n".join(lines) + "\n"
 
