@@ -19,6 +19,18 @@ def data_path(*parts: str) -> Path:
     return p
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """The commands the tests start get the stop signals a terminal's foreground job gets: a
+    suite started as a shell's background job (SIGINT ignored) or under ``nohup`` (SIGHUP
+    ignored) would hand the ignoring on, and looming keeps an ignored signal ignored."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if hasattr(signal, "SIGHUP") and signal.getsignal(signal.SIGHUP) is signal.SIG_IGN:
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--run-slow", action="store_true", help="run the slow experiments too")
 

@@ -96,6 +96,28 @@ def test_run_stopped_mid_way_keeps_valid_outputs(long_folder, tmp_path, signame)
     assert decoded_frames(out / "annotated.mp4") == summary["video_frames"] == len(records)
 
 
+def test_an_ignored_signal_stays_ignored_as_under_nohup(long_folder, tmp_path):
+    """``nohup looming run ...`` ignores SIGHUP so that the run outlives its terminal: a hang-up
+    mid-way leaves it running to the end (exit 0), while SIGTERM still stops it."""
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "looming", "run", str(long_folder), "--out",
+                             str(out), "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN))
+    try:
+        wait_for(proc, lambda: lines_in(out / "frames.jsonl") >= 8)
+        proc.send_signal(signal.SIGHUP)
+        wait_for(proc, lambda: lines_in(out / "frames.jsonl") >= 40)  # it goes on
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == EXIT["SIGTERM"], err
+    assert json.loads((out / "summary.json").read_text())["ended"] == "SIGTERM"
+    assert "SIGHUP" not in err
+
+
 def test_stop_while_loading_is_one_line(tmp_path):
     """Ctrl-C while the program loads (here: as soon as OpenCV is mapped, before the source
     opens) is one line and status 130, no traceback. (A signal within the interpreter's own

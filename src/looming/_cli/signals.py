@@ -6,7 +6,9 @@ terminal) all stop the work the same way, so its outputs are finished.
 through its ``finally`` blocks, which close the video, write the summary marked with the
 signal's name, and land a vehicle. Further signals while that happens are noted and ignored, so
 a second Ctrl-C cannot leave a half-written file. After SIGHUP the terminal is gone: output to
-it is dropped instead of failing.
+it is dropped instead of failing. A signal the parent process set to be ignored stays ignored
+(``nohup looming ...`` outlives its terminal; a background job of a shell ignores SIGINT), as
+Python itself leaves an ignored SIGINT.
 """
 
 from __future__ import annotations
@@ -65,7 +67,10 @@ def stop_on_signals() -> Iterator[list[str]]:
     old: dict[int, object] = {}
     with contextlib.suppress(ValueError):  # not the main thread
         for s in STOP_SIGNALS:
-            old[s] = signal.signal(s, handler)
+            # a signal the parent set to be ignored stays ignored: ``nohup`` ignores SIGHUP
+            # so that the work outlives the terminal, and a shell's background job SIGINT
+            if signal.getsignal(s) is not signal.SIG_IGN:
+                old[s] = signal.signal(s, handler)
     try:
         yield handler.received
     finally:
