@@ -102,6 +102,10 @@ def test_config_show_prints_the_effective_toml(capsys):
     text = capsys.readouterr().out
     assert "max_corners = 123" in text
     assert "[proximity]" in text and "enabled = false" in text.split("[proximity]")[1].split("[")[0]
+    assert 'strategy = "sectors"' in text and "start from --config gaps" in text
+    assert main(["config", "show", "--config", "gaps"]) == 0  # what a flight starts from
+    text = capsys.readouterr().out
+    assert 'strategy = "gaps"' in text and "start from" not in text
 
 
 @pytest.mark.data

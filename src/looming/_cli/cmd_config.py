@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from looming._cli.common import add_config_options, config_from_args
+from looming._cli.common import FLIGHT_PRESET, add_config_options, config_from_args
 from looming.config import to_toml
 
 ORDER = 90
@@ -21,5 +21,8 @@ def run(args: argparse.Namespace) -> int:
     cfg, mode = config_from_args(args)
     cfg = mode.apply(cfg)
     print(f"# looming configuration (mode: {mode.value})")
+    if args.config is None:
+        print(f"# the schema's defaults, as run and eval use them; sim, experiments and fly start "
+              f"from --config {FLIGHT_PRESET}")
     print(to_toml(cfg, comments=not args.bare), end="")
     return 0
