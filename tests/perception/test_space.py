@@ -198,3 +198,31 @@ def test_the_window_ahead_takes_the_whole_turn_out_with_homography():
     assert n >= 40 and err < 0.1
     n_shift, err_shift = errors("auto")
     assert n_shift < 40 or err_shift > 2 * err
+
+
+def test_the_stacked_match_scores_each_cell_as_matching_it_alone_at_each_scale():
+    # cell_scores matches each cell once against its regions at every scale stacked; each
+    # scale's score must be that of matching the cell's template in that scale's region alone
+    # (OpenCV's correlation is float32: equal to 1e-4), border cells (a clipped search
+    # region) and a cell not measured included
+    from looming.perception.space import cell_scores
+
+    now = texture((52, 160), seed=5, blob_px=3.0)
+    bigs = [cv2.warpAffine(now, np.array([[1 / s, 0, 80 - 80 / s], [0, 1 / s, 45 - 45 / s]],
+                                         np.float32), (160, 52), flags=cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_REPLICATE) for s in (1.0, 1.1, 1.2, 1.35)]
+    bigs[2][:20, :30] = 90  # a plain patch: no window variance there
+    edges, ys, m = np.linspace(0, 160, 17).round().astype(int), [0, 25, 50], 1
+    cells = [(edges[i], edges[i + 1], ys[j], ys[j + 1]) for i in range(16) for j in range(2)]
+    templs = [now[y0:y1, x0:x1] for x0, x1, y0, y1 in cells]
+    ok = [c != 5 for c in range(len(cells))]
+    got = cell_scores(bigs, templs, cells, ok, m)
+    want = np.full_like(got, -1.0)
+    for c, (x0, x1, y0, y1) in enumerate(cells):
+        for k, big in enumerate(bigs):
+            if ok[c]:
+                region = big[max(0, y0 - m):min(52, y1 + m), max(0, x0 - m):min(160, x1 + m)]
+                want[c, k] = cv2.matchTemplate(region, templs[c], cv2.TM_CCOEFF_NORMED).max()
+    assert np.all(got[5] == -1.0)
+    np.testing.assert_allclose(got, want, atol=1e-4)
+    assert got[0, 0] > 0.99 and got[:, 3].mean() < got[:, 0].mean()  # what it measures

@@ -102,6 +102,31 @@ class SpaceResult:
     columns: tuple[Obstacle, ...]
 
 
+def cell_scores(bigs: list[np.ndarray], templs: list[np.ndarray],
+                cells: list[tuple[int, int, int, int]], ok: list[bool], margin: int
+                ) -> np.ndarray:
+    """The best ``TM_CCOEFF_NORMED`` score of each cell's template (``now[y0:y1, x0:x1]``) in
+    each of ``bigs`` (the baseline frame at each scale, all one size), within ``margin`` px of
+    the cell's place: an array ``(cells, scales)``, ``-1`` for a cell not ``ok``. One match per
+    cell: its search regions at every scale stacked, each scale's block read where the template
+    lies wholly inside it (a call costs far more than the few positions it scores)."""
+    h, w = bigs[0].shape[:2]
+    k = len(bigs)
+    scores = np.full((len(cells), k), -1.0)
+    for c, (x0, x1, y0, y1) in enumerate(cells):
+        if not ok[c]:
+            continue
+        ya, yb = max(0, y0 - margin), min(h, y1 + margin)
+        xa, xb = max(0, x0 - margin), min(w, x1 + margin)
+        block = yb - ya
+        res = cv2.matchTemplate(np.concatenate([b[ya:yb, xa:xb] for b in bigs]), templs[c],
+                                cv2.TM_CCOEFF_NORMED)
+        full = np.full((k * block, res.shape[1]), -1.0, np.float32)
+        full[:res.shape[0]] = res
+        scores[c] = full.reshape(k, block, -1)[:, :block - (y1 - y0) + 1].max(axis=(1, 2))
+    return scores
+
+
 class Space(Stage[SpaceResult]):
     """The strips' expansion about the FOE and their place on or off the course (module doc)."""
 
@@ -249,20 +274,15 @@ class Space(Stage[SpaceResult]):
         ok = [float(cv2.meanStdDev(tp)[1][0, 0]) >= MIN_CONTRAST for tp in templs]
         if not any(ok):
             return ()
-        scores = np.full((len(cells), len(self.scales)), -1.0)
-        for k, s in enumerate(self.scales):
-            # the baseline frame enlarged by s about the FOE, rotation taken out:
-            # now(x) ~ prev(foe + (x - foe) / s - shift)
-            a = np.array([[1.0 / s, 0.0, fx - fx / s - sx], [0.0, 1.0 / s, fy - fy / s - sy]],
-                         np.float32)
-            big = cv2.warpAffine(prev, a, (sw, sh), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                 borderMode=cv2.BORDER_REPLICATE)
-            for c, (x0, x1, y0, y1) in enumerate(cells):
-                if not ok[c]:
-                    continue
-                region = big[max(0, y0 - m):min(sh, y1 + m), max(0, x0 - m):min(sw, x1 + m)]
-                res = cv2.matchTemplate(region, templs[c], cv2.TM_CCOEFF_NORMED)
-                scores[c, k] = float(cv2.minMaxLoc(res)[1])
+        # the baseline frame enlarged by each scale s about the FOE, rotation taken out:
+        # now(x) ~ prev(foe + (x - foe) / s - shift); only the strips' rows (and the search
+        # margin below them) are made
+        out_h = min(sh, rows + m)
+        bigs = [cv2.warpAffine(prev, np.array([[1.0 / s, 0.0, fx - fx / s - sx],
+                                               [0.0, 1.0 / s, fy - fy / s - sy]], np.float32),
+                               (sw, out_h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                               borderMode=cv2.BORDER_REPLICATE) for s in self.scales]
+        scores = cell_scores(bigs, templs, cells, ok, m)
         speed = math.hypot(vx, vy)
         out = []
         for c, (x0, x1, y0, y1) in enumerate(cells):
