@@ -105,7 +105,7 @@ def test_latency_delays_the_first_decision() -> None:
     assert res.commands[0][0] == pytest.approx(3 / 15, abs=1e-6)  # 3 frames late at 15 fps
 
 
-def test_cli_sim_writes_results_and_plot(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_cli_sim_writes_results_and_plot(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "short.toml"
     path.write_text(SHORT, encoding="utf-8")
     out = tmp_path / "out"
@@ -121,6 +121,7 @@ def test_cli_sim_writes_results_and_plot(tmp_path) -> None:  # type: ignore[no-u
     # a flight with no --config flies the gaps controller and says so; recorded footage keeps
     # the schema's defaults (the thesis's sectors: gaps needs the camera to fly the commands)
     assert (doc["config"], doc["strategy"], doc["space"]) == ("gaps", "gaps", True)
+    assert "(controller gaps, space stage on; --config gaps)" in capsys.readouterr().out
     from looming._cli.main import build_parser
 
     parse = build_parser().parse_args

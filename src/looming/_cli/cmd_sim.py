@@ -163,7 +163,9 @@ def run(args: argparse.Namespace) -> int:
               f"{'-' if clear is None else f'{clear:.2f} m'}")
     s = runner.summary_of(results)
     print(f"{s['successes']}/{s['runs']} runs reached the goal; obstacles avoided "
-          f"{s['obstacles_avoided']}/{s['obstacles_total']}")
+          f"{s['obstacles_avoided']}/{s['obstacles_total']} (controller "
+          f"{cfg.decision.strategy}, space stage {'on' if cfg.space.enabled else 'off'}; "
+          f"--config {args.config or 'defaults'})")
     print(f"results: {out / 'results.json'}")
     print(f"path plot: {out / 'paths.png'}")
     if args.video:
