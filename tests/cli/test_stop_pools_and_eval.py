@@ -165,6 +165,10 @@ def test_experiments_with_a_busy_pool_stop_at_once(tmp_path, signame):
     assert 1 <= doc["runs_done"] < 9
     assert sum(row["runs"] for row in doc["table"]) == doc["runs_done"]
     assert (out / "experiments.md").exists()
+    # no --config: the flights' base, and the tables say so
+    assert (doc["strategy"], doc["space"]) == ("gaps", True)
+    assert "Controller: `gaps` (decision.strategy), the space stage on." in (
+        out / "experiments.md").read_text()
 
 
 # -- looming sweep ---------------------------------------------------------------------------------

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
 
     def doc(ended: str, error: str = "") -> dict[str, Any]:
         d = {"scenario": sc.name, "mode": mode.value, "seed": args.seed, "ended": ended,
-             "config": args.config or "defaults", "set": list(args.overrides),
+             "config": args.config, "set": list(args.overrides),
              "strategy": cfg.decision.strategy, "space": cfg.space.enabled,
              "runs_requested": args.runs, "summary": runner.summary_of(results),
              "runs": results}
@@ -165,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{s['successes']}/{s['runs']} runs reached the goal; obstacles avoided "
           f"{s['obstacles_avoided']}/{s['obstacles_total']} (controller "
           f"{cfg.decision.strategy}, space stage {'on' if cfg.space.enabled else 'off'}; "
-          f"--config {args.config or 'defaults'})")
+          f"--config {args.config})")
     print(f"results: {out / 'results.json'}")
     print(f"path plot: {out / 'paths.png'}")
     if args.video:
