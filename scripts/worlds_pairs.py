@@ -1,7 +1,7 @@
 """Fly the worlds, the hold-out layouts and the thesis's park one flight at a time, round by
 round (run k of every scenario before run k + 1), appending each flight to a JSON-lines file, so
 that an interrupted comparison keeps every flight done and two settings compare on the flights
-both flew. Used for the tables of docs/simulator.md ("The free space per column"):
+both flew. Used for the tables of docs/simulator.md ("Where it stands"):
 
     python scripts/worlds_pairs.py out/gaps.jsonl --set decision.strategy=gaps
     python scripts/worlds_pairs.py out/space.jsonl --set decision.strategy=gaps \\
