@@ -2,7 +2,9 @@
 
 It sends HEARTBEAT (10 Hz, with armed flag and custom mode) and GLOBAL_POSITION_INT, and
 answers COMMAND_LONG with COMMAND_ACK as the autopilot would: DO_SET_MODE, ARM_DISARM,
-NAV_TAKEOFF (climbs at 5 m/s), NAV_LAND. Like PX4 it refuses OFFBOARD without a set-point
+NAV_TAKEOFF (climbs at 5 m/s), NAV_LAND, SET_MESSAGE_INTERVAL (for ATTITUDE: then streamed at
+that rate, ``attitude`` as (roll, pitch, yaw) in FRD radians, until ``attitude_on`` is
+cleared). Like PX4 it refuses OFFBOARD without a set-point
 stream and leaves OFFBOARD when set-points stop for 0.5 s; like ArduPilot it refuses a take-off
 outside GUIDED or disarmed and drops a guided velocity 3 s after the last one. It records every
 SET_POSITION_TARGET_LOCAL_NED, OBSTACLE_DISTANCE, COMMAND_LONG and GCS HEARTBEAT with its
@@ -54,6 +56,10 @@ class MavlinkPeer:
         self.commands: list[tuple[float, int, tuple[float, ...]]] = []
         self.events: list[tuple[float, str]] = []
         self.gcs_heartbeats = 0
+        self.attitude = (0.0, 0.0, 0.0)  # roll, pitch, yaw (FRD, rad)
+        self.attitude_on = True
+        self.attitude_period_s = 0.0  # 0: not asked for
+        self.boot = time.monotonic() - 100.0  # the autopilot booted 100 s ago
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
@@ -104,10 +110,13 @@ class MavlinkPeer:
             self.target_alt_m = 0.0
             self.events.append((now, "land"))
             return self._ack(msg.command, ok)
+        if msg.command == m.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == 30:
+            self.attitude_period_s = msg.param2 / 1e6 if msg.param2 > 0 else 0.0
+            return self._ack(msg.command, ok)
         return self._ack(msg.command, m.MAV_RESULT_UNSUPPORTED)
 
     def _run(self) -> None:
-        next_hb = 0.0
+        next_hb = next_att = 0.0
         last = time.monotonic()
         while not self._stop.is_set():
             msg = self.conn.recv_match(blocking=True, timeout=0.01)
@@ -150,6 +159,11 @@ class MavlinkPeer:
                     int(now * 1000) & 0xFFFFFFFF, 473977420, 85455940,
                     int((100.0 + self.alt_m) * 1000), int(self.alt_m * 1000), 0, 0, 0, 0)
                 next_hb = now + 0.1
+            if self.attitude_period_s > 0 and self.attitude_on and now >= next_att:
+                roll, pitch, yaw = self.attitude
+                self.conn.mav.attitude_send(int((now - self.boot) * 1000) & 0xFFFFFFFF,
+                                            roll, pitch, yaw, 0.0, 0.0, 0.0)
+                next_att = now + self.attitude_period_s
 
     def close(self) -> None:
         self._stop.set()

@@ -101,6 +101,93 @@ def test_refused_command_is_one_clear_error(mavlink_peer):
         vehicle.close()
 
 
+def test_attitude_asked_for_and_given_in_flu(mavlink_peer):
+    peer = mavlink_peer("px4")
+    peer.attitude = (0.1, 0.2, 0.3)  # FRD: right side down, nose up, turned right
+    vehicle = connected(peer, attitude=True)
+    try:
+        assert wait_until(lambda: any(c == 511 for _, c, _ in peer.commands), 2.0)
+        asked = [p for _, c, p in peer.commands if c == 511]
+        assert asked[0][0] == 30 and asked[0][1] == pytest.approx(20000)  # 50 Hz
+        assert wait_until(lambda: vehicle.attitude_at(time.monotonic()) is not None, 3.0)
+        att = vehicle.attitude_at(time.monotonic())
+        assert att is not None
+        assert (att.yaw_rad, att.pitch_rad, att.roll_rad) == pytest.approx((-0.3, 0.2, 0.1),
+                                                                           abs=1e-6)
+        before = time.monotonic()
+        peer.attitude_on = False  # the stream stops: no attitude for the frames after it
+        assert wait_until(lambda: vehicle.attitude_at(time.monotonic()) is None, 2.0)
+        assert vehicle.attitude_at(before) is not None  # a frame from before it has one
+    finally:
+        vehicle.close()
+
+
+def test_attitude_off_by_default_asks_for_nothing(mavlink_peer):
+    peer = mavlink_peer("ardupilot")
+    peer.attitude_period_s = 0.02  # an autopilot that streams it anyway
+    vehicle = connected(peer)
+    try:
+        assert wait_until(lambda: vehicle.state().link_ok, 3.0)
+        time.sleep(0.2)
+        assert not [c for _, c, _ in peer.commands if c == 511]
+        assert vehicle.attitude_at(time.monotonic()) is None
+    finally:
+        vehicle.close()
+
+
+def test_attitude_on_the_autopilots_clock_interpolated_and_delayed():
+    """Samples read in batches are placed by their boot time: the attitude at a frame's time
+    is interpolated between the two around it, ``camera_latency_s`` earlier."""
+    from looming.vehicles.mavlink import MavlinkVehicle
+
+    vehicle = MavlinkVehicle("udpin:127.0.0.1:0", MavlinkConfig(attitude=True,
+                                                               camera_latency_s=0.05))
+    t0 = 1000.0  # the monotonic time the autopilot's clock read 0
+    for k in range(0, 11):  # 50 Hz, yaw (FRD) turning right at 1 rad/s; read 5 at a time
+        boot = 0.02 * k
+        read = t0 + 0.02 * (k // 5 * 5 + 5) + 0.003  # each batch read after its last sample
+        vehicle._add_attitude(boot, boot, 0.01 * k, 0.0, read)
+    vehicle._add_attitude(0.05, 9.0, 9.0, 9.0, t0 + 0.5)  # out of order: ignored
+    att = vehicle.attitude_at(t0 + 0.05 + 0.15)  # a frame that arrived 0.05 s after 0.15 s
+    assert att is not None
+    # the least delayed sample (k = 4 read at 0.103) puts boot 0 at t0 + 0.023
+    assert -att.yaw_rad == pytest.approx(0.15 - 0.023, abs=1e-6)
+    assert att.pitch_rad == pytest.approx(0.5 * (0.15 - 0.023), abs=1e-6)
+    assert vehicle.attitude_at(t0 + 0.05 + 0.2 + 0.023 + 0.11) is None  # past the newest
+    vehicle._add_attitude(0.5, 0.0, 0.0, 0.0, t0 + 0.6)  # a hole of 0.3 s in the stream
+    assert vehicle.attitude_at(t0 + 0.05 + 0.35 + 0.023) is None
+    vehicle._add_attitude(3.0, 0.0, 0.0, 0.0, t0 + 3.1)
+    vehicle._add_attitude(0.1, 0.0, 0.0, 0.0, t0 + 5.0)  # rebooted: its clock began again
+    assert [s[0] for s in vehicle._attitudes] == [0.1]
+
+
+def test_fly_mavlink_hands_the_attitude_to_the_pipeline(mavlink_peer, clip, tmp_path,
+                                                        monkeypatch):
+    """With ``mavlink.attitude`` the frames of the live source find the autopilot's attitude
+    at their time (the link's clock and the frames' are the same) and the pipeline gets it."""
+    from looming._cli.main import main
+    from looming.perception.pipeline import Pipeline
+
+    peer = mavlink_peer("px4")
+    peer.attitude = (0.0, 0.05, 0.2)
+    given: list[object] = []
+    process = Pipeline.process
+
+    def spy(self, image, t_s, frame=None, attitude=None):  # type: ignore[no-untyped-def]
+        given.append(attitude)
+        return process(self, image, t_s, frame, attitude)
+
+    monkeypatch.setattr(Pipeline, "process", spy)
+    code = main(["fly", "--vehicle", "mavlink", "--connect", peer.address,
+                 "--source", str(clip), "--out", str(tmp_path / "flight"), "--no-progress",
+                 "--duration", "1.5", "--set", "mavlink.ack_timeout_s=1.0",
+                 "--set", "mavlink.attitude=true", "--set", "mavlink.camera_latency_s=0.05"])
+    assert code == 0
+    with_attitude = [a for a in given if a is not None]
+    assert len(with_attitude) >= 0.8 * len(given) > 5
+    assert {(round(a.yaw_rad, 6), round(a.pitch_rad, 6)) for a in with_attitude} == {(-0.2, 0.05)}
+
+
 def test_obstacle_distance_mapping():
     w = 640
     right = Obstacle((400, 100, 100, 80), (450.0, 140.0), 30, ttc_s=2.0, approaching=True,

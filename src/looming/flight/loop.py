@@ -406,13 +406,17 @@ class FlightLoop:
                                              "refused": problem, "sent": _sent_json(safe, sent)},
                    error=reason, skipped="refused")
 
-    def _attitude(self, frame: Frame) -> Attitude | None:
+    def _attitude(self, frame: Frame, arrived: float) -> Attitude | None:
         """The vehicle's attitude when ``frame`` was taken, if it reports one (its failure is
         no attitude: the pipeline then takes the rotation from the image)."""
         if self.vehicle is None:
             return None
+        # when it was taken on the loop's clock: a live source stamps its frames on arrival
+        # (the simulator's with its own time); a clip's times are its own, and it was released
+        # on the loop's clock when it arrived
+        t_s = arrived if self.clock.realtime and not self.source.live else frame.t_s
         try:
-            attitude = self.vehicle.attitude_at(frame.t_s)
+            attitude = self.vehicle.attitude_at(t_s)
         except Exception as exc:  # noqa: BLE001 - a telemetry fault is not a perception fault
             if not self._attitude_failing:  # once per run of failures, not at every frame
                 log.warning("no attitude from frame %d on (the rotation is taken from the "
@@ -461,7 +465,7 @@ class FlightLoop:
             return
         assert image is not None
         try:
-            result = self.pipeline.process(image, frame.t_s, frame.index, self._attitude(frame))
+            result = self.pipeline.process(image, frame.t_s, frame.index, self._attitude(frame, arrived))
         except Exception as exc:
             if self._failing:  # the traceback once per run of failures, then one line each
                 log.error("the pipeline failed again on frame %d: %s", frame.index, exc)

@@ -15,6 +15,15 @@ Take-off: ArduPilot: GUIDED, arm, MAV_CMD_NAV_TAKEOFF (relative altitude), wait 
 stream. PX4: arm, MAV_CMD_NAV_TAKEOFF (AMSL altitude from GLOBAL_POSITION_INT), wait for the
 height, stream set-points, then OFFBOARD (PX4 refuses OFFBOARD without a set-point stream).
 Land: MAV_CMD_NAV_LAND (ArduPilot falls back to LAND mode), then the stream stops.
+
+Attitude (``mavlink.attitude``, off by default): the autopilot is asked for ATTITUDE at
+:data:`ATTITUDE_RATE_HZ` (MAV_CMD_SET_MESSAGE_INTERVAL), each sample is placed on the
+monotonic clock by its ``time_boot_ms`` (the offset from the least delayed sample kept: samples
+read in one batch arrive together), and :meth:`MavlinkVehicle.attitude_at` gives the attitude at a
+frame's time less ``mavlink.camera_latency_s``, interpolated, in FLU (``yaw = -yaw``; pitch
+nose up and roll left side up are the same in FRD), or ``None`` without a sample within
+:data:`ATTITUDE_MAX_GAP_S` of it. The pipeline then takes the camera's rotation from it instead
+of the image (docs/pipeline.md, "The vehicle's attitude").
 """
 
 from __future__ import annotations
@@ -23,13 +32,15 @@ import contextlib
 import logging
 import math
 import os
+import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
 from looming.bounds import param
 from looming.errors import LoomingError, require
-from looming.types import Obstacle
+from looming.types import Attitude, Obstacle
 from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
 from looming.vehicles.base import VehicleState
 from looming.vehicles.obstacle_distance import SECTORS, obstacle_distances_cm
@@ -47,6 +58,7 @@ AUTOPILOT_INVALID = 8
 ARMED_FLAG = 128          # MAV_MODE_FLAG_SAFETY_ARMED
 CUSTOM_MODE_FLAG = 1      # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 CMD_NAV_LAND, CMD_NAV_TAKEOFF, CMD_DO_SET_MODE, CMD_ARM = 21, 22, 176, 400
+CMD_SET_MESSAGE_INTERVAL, MSG_ATTITUDE = 511, 30
 RESULT_ACCEPTED, RESULT_IN_PROGRESS = 0, 5
 PX4_MAIN_OFFBOARD = 6
 ARDUPILOT_GUIDED, ARDUPILOT_LAND = 4, 9
@@ -59,6 +71,13 @@ ARDUCOPTER_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "L
 CONNECT_TIMEOUT_S = 10.0
 #: PX4 wants a set-point stream before it accepts OFFBOARD; stream this long first, s.
 PX4_PRESTREAM_S = 0.5
+#: with ``mavlink.attitude``, ATTITUDE is asked for at this rate, Hz.
+ATTITUDE_RATE_HZ = 50.0
+#: an attitude is given for a time with a sample at most this far from it (none past the
+#: newest by more: the stream stopped, or the frame's clock is not the link's), s.
+ATTITUDE_MAX_GAP_S = 0.1
+#: attitude samples kept (a few seconds at the rate asked for).
+ATTITUDE_SAMPLES = 256
 
 
 @dataclass
@@ -90,6 +109,11 @@ class MavlinkConfig:
                                  "max + 1", unit="cm", lo=10, hi=60000)
     obstacle_min_cm: int = param(20, "OBSTACLE_DISTANCE min_distance", unit="cm", lo=1,
                                  hi=60000)
+    attitude: bool = param(False, "take the camera's rotation from the autopilot's ATTITUDE "
+                           "(asked for at 50 Hz) instead of the image")
+    camera_latency_s: float = param(
+        0.0, "attitude: a frame arrives this long after it was taken (the attitude is looked "
+        "up that much earlier)", unit="s", lo=0.0, hi=1.0)
 
 
 def mode_name(autopilot: int, custom_mode: int) -> str:
@@ -139,6 +163,11 @@ class MavlinkVehicle(LinkedVehicle):
         self._next_heartbeat = 0.0
         self._pending_obstacles: list[int] | None = None
         self.obstacle_messages = 0
+        # ATTITUDE samples: (the autopilot's time since boot, monotonic time read, yaw, pitch,
+        # roll in FRD radians)
+        self._attitudes: deque[tuple[float, float, float, float, float]] = deque(
+            maxlen=ATTITUDE_SAMPLES)
+        self._attitude_lock = threading.Lock()
 
     # -- link ------------------------------------------------------------------------------------
     def connect(self) -> None:
@@ -157,6 +186,8 @@ class MavlinkVehicle(LinkedVehicle):
             self.close()
             raise VehicleError(f"no autopilot heartbeat on '{self.address}' within "
                                f"{CONNECT_TIMEOUT_S:.0f} s")
+        if self.cfg.attitude:
+            self._call(self._ask_attitude, 2.0)
         if self.cfg.autopilot == "px4":
             self.autopilot = AUTOPILOT_PX4
         elif self.cfg.autopilot == "ardupilot":
@@ -196,6 +227,31 @@ class MavlinkVehicle(LinkedVehicle):
         elif kind == "GLOBAL_POSITION_INT":
             self._relative_alt_m = msg.relative_alt / 1000.0
             self._alt_amsl_m = msg.alt / 1000.0
+        elif kind == "ATTITUDE" and self.cfg.attitude:
+            if msg.get_srcSystem() != self.target_system:
+                return
+            self._add_attitude(msg.time_boot_ms / 1000.0, msg.yaw, msg.pitch, msg.roll, now)
+
+    def _add_attitude(self, boot_s: float, yaw: float, pitch: float, roll: float,
+                      now: float) -> None:
+        """Keep one ATTITUDE sample taken at ``boot_s`` on the autopilot's clock and read at
+        ``now`` (monotonic)."""
+        if not all(math.isfinite(v) for v in (yaw, pitch, roll)):
+            return
+        with self._attitude_lock:
+            last = self._attitudes[-1][0] if self._attitudes else -math.inf
+            if boot_s < last - 1.0:
+                self._attitudes.clear()  # the autopilot rebooted: its clock started again
+            elif boot_s <= last:
+                return  # out of order or repeated
+            self._attitudes.append((boot_s, now, yaw, pitch, roll))
+
+    def _ask_attitude(self) -> None:
+        """Ask for ATTITUDE at ATTITUDE_RATE_HZ (the answer is not waited for: an autopilot
+        that refuses may still stream it at its own rate)."""
+        self._conn.mav.command_long_send(self.target_system, self.target_component,
+                                         CMD_SET_MESSAGE_INTERVAL, 0, MSG_ATTITUDE,
+                                         1e6 / ATTITUDE_RATE_HZ, 0, 0, 0, 0, 0)
 
     def _service(self, timeout_s: float) -> None:
         conn = self._conn
@@ -319,6 +375,37 @@ class MavlinkVehicle(LinkedVehicle):
         d = obstacle_distances_cm(obstacles, width_px, cfg.camera_hfov_deg, speed_mps,
                                   cfg.obstacle_min_cm, cfg.obstacle_max_cm)
         self._pending_obstacles = [int(x) for x in d]
+
+    def attitude_at(self, t_s: float) -> Attitude | None:
+        """The autopilot's attitude at ``t_s`` (monotonic) less ``mavlink.camera_latency_s``,
+        interpolated between the samples around it, in FLU; ``None`` with ``mavlink.attitude``
+        off or no sample within ATTITUDE_MAX_GAP_S."""
+        if not self.cfg.attitude:
+            return None
+        with self._attitude_lock:
+            kept = list(self._attitudes)
+        if not kept:
+            return None
+        # the autopilot's clock on the monotonic one: the least delayed sample kept (read in
+        # one batch, samples arrive together; over the few seconds kept, the clocks' drift is
+        # nothing)
+        offset = min(read - boot for boot, read, *_ in kept)
+        t = t_s - self.cfg.camera_latency_s - offset  # on the autopilot's clock
+        samples = [(boot, yaw, pitch, roll) for boot, _, yaw, pitch, roll in kept]
+        if t > samples[-1][0] + ATTITUDE_MAX_GAP_S or t < samples[0][0] - ATTITUDE_MAX_GAP_S:
+            return None
+        after = next((i for i, smp in enumerate(samples) if smp[0] >= t), len(samples))
+        if after in (0, len(samples)):
+            _, yaw, pitch, roll = samples[0 if after == 0 else -1]
+        else:
+            a, b = samples[after - 1], samples[after]
+            if b[0] - a[0] > 2.0 * ATTITUDE_MAX_GAP_S:
+                return None  # a hole in the stream around it
+            w = (t - a[0]) / (b[0] - a[0])
+            yaw = a[1] + w * math.remainder(b[1] - a[1], 2.0 * math.pi)
+            pitch, roll = a[2] + w * (b[2] - a[2]), a[3] + w * (b[3] - a[3])
+        return Attitude(yaw_rad=math.remainder(-yaw, 2.0 * math.pi), pitch_rad=pitch,
+                        roll_rad=roll)
 
     def state(self) -> VehicleState:
         now = time.monotonic()
