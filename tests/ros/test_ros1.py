@@ -7,6 +7,7 @@ Run in the ROS 1 environment:  bash scripts/install-ros1.sh
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -37,7 +38,7 @@ if shutil.which("rosmaster") is None:
 
 import rosgraph  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
+from sensor_msgs.msg import Image, Imu  # noqa: E402
 from std_msgs.msg import Empty, String  # noqa: E402
 
 MASTER_URI = f"http://127.0.0.1:{ROS1_MASTER_PORT}"
@@ -223,7 +224,7 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
     from looming.errors import LoomingError
     from looming.vehicles.ros.ros1 import Ros1Vehicle
 
-    cfg = Config().ros1
+    cfg = dataclasses.replace(Config().ros1, imu_topic="/ardrone/imu")
     got: dict[str, list] = {"cmd": [], "takeoff": [], "land": [], "reset": []}
 
     def keep(bucket):
@@ -238,6 +239,7 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
             rospy.Subscriber("/ardrone/land", Empty, keep(got["land"])),
             rospy.Subscriber("/ardrone/reset", Empty, keep(got["reset"]))]
     camera = rospy.Publisher("/ardrone/front/image_raw", Image, queue_size=1)
+    imu = rospy.Publisher("/ardrone/imu", Imu, queue_size=10)
     vehicle = Ros1Vehicle(MASTER_URI, cfg)
 
     def until(cond, what):
@@ -270,6 +272,18 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
         f = vehicle.video_source().latest.get(timeout_s=10)
         assert f is not None and f.t_s == pytest.approx(7.25)
         assert np.array_equal(f.image, frame.image)  # rgb8 from the drone, BGR inside
+        # /ardrone/imu: nose up 0.1 rad then 0.3 (ENU / FLU, REP 103: a rotation about the left
+        # axis by -pitch) around the frame's stamp
+        until(lambda: imu.get_num_connections() > 0, "the IMU subscription")
+        for stamp_ns, pitch in ((200_000_000, 0.1), (300_000_000, 0.3)):
+            m_imu = Imu()
+            m_imu.header.stamp = rospy.Time(7, stamp_ns)
+            m_imu.orientation.y, m_imu.orientation.w = math.sin(-pitch / 2), math.cos(pitch / 2)
+            imu.publish(m_imu)
+        until(lambda: len(vehicle.attitudes) == 2, "the IMU samples")
+        att = vehicle.attitude_at(f.t_s)
+        assert att is not None and att.pitch_rad == pytest.approx(0.2)
+        assert (att.yaw_rad, att.roll_rad) == pytest.approx((0.0, 0.0))
         vehicle.land()
         vehicle.emergency_stop()
         until(lambda: got["land"] and got["reset"], "land and reset")
@@ -279,6 +293,7 @@ def test_vehicle_adapter_speaks_to_ardrone_autonomy_topics(flight, master, bottl
         for s in subs:
             s.unregister()
         camera.unregister()
+        imu.unregister()
 
 
 def test_looming_fly_with_the_ros1_vehicle(flight, master, bottle_frames, tmp_path):

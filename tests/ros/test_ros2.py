@@ -31,7 +31,7 @@ rclpy = pytest.importorskip(
 
 from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
+from sensor_msgs.msg import Image, Imu  # noqa: E402
 from std_msgs.msg import Empty, String  # noqa: E402
 
 # The camera sends mono8: a 320x568 bgr8 frame (545 kB) overflows the default UDP receive buffer
@@ -217,13 +217,15 @@ def test_stale_camera_gives_hover_then_land_never_forward(flight):
 
 def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
     """``Ros2Vehicle`` against a plain rclpy "driver": commands arrive clamped, the camera topic
-    is its video source, and without a driver connect fails with one sentence."""
+    is its video source, its IMU's orientation the attitude at a frame's stamp, and without a
+    driver connect fails with one sentence."""
     from looming.errors import LoomingError
     from looming.types import Velocity
     from looming.vehicles.ros.ros2 import Ros2Config, Ros2Vehicle
 
     cfg = Ros2Config(image_topic="camera", cmd_topic="cmd_vel", takeoff_topic="takeoff",
-                     land_topic="land", emergency_topic="emergency", node_name="looming_vehicle")
+                     land_topic="land", emergency_topic="emergency", node_name="looming_vehicle",
+                     imu_topic="imu")
     os.environ.update(ros2_env())
     lonely = Ros2Vehicle("/nobody", cfg, domain_id=int(ROS_DOMAIN_ID), connect_timeout_s=0.5)
     with pytest.raises(LoomingError, match="no ROS 2 driver subscribes to /nobody/cmd_vel"):
@@ -237,6 +239,7 @@ def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
     for name in ("takeoff", "land", "emergency"):
         driver.create_subscription(Empty, name, got[name].append, 10)
     camera = driver.create_publisher(Image, "camera", qos_profile_sensor_data)
+    imu = driver.create_publisher(Imu, "imu", qos_profile_sensor_data)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(driver)
     stop = threading.Event()
@@ -275,6 +278,27 @@ def test_vehicle_adapter_speaks_to_a_ros2_driver(grey_frames):
                 break
         assert f is not None and f.t_s == pytest.approx(42.5)
         assert np.array_equal(f.image, frame.image)
+        # the IMU turning left 0.1 -> 0.3 rad around the frame's stamp (ENU, REP 103); a
+        # message that says it has no orientation is no sample
+        until(lambda: imu.get_subscription_count() > 0, "the IMU subscription")
+        for k, (stamp_ns, yaw, known) in enumerate(((450_000_000, 0.1, True),
+                                                    (500_000_000, 2.0, False),
+                                                    (550_000_000, 0.3, True))):
+            m_imu = Imu()
+            m_imu.header.stamp.sec, m_imu.header.stamp.nanosec = 42, stamp_ns
+            m_imu.orientation.z, m_imu.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+            if not known:
+                m_imu.orientation_covariance[0] = -1.0
+            for _ in range(50):  # best effort: resend until it arrives
+                imu.publish(m_imu)
+                time.sleep(0.02)
+                if vehicle.link.imus > k:
+                    break
+        until(lambda: len(vehicle.attitudes) == 2, "the IMU samples")
+        att = vehicle.attitude_at(f.t_s)
+        assert att is not None and att.yaw_rad == pytest.approx(0.2)
+        assert (att.pitch_rad, att.roll_rad) == pytest.approx((0.0, 0.0))
+        assert vehicle.attitude_at(42.5 + 0.3) is None  # no sample near it
         vehicle.land()
         vehicle.emergency_stop()
         until(lambda: got["land"] and got["emergency"], "land and emergency")

@@ -158,7 +158,7 @@ def test_attitude_on_the_autopilots_clock_interpolated_and_delayed():
     assert vehicle.attitude_at(t0 + 0.05 + 0.35 + 0.023) is None
     vehicle._add_attitude(3.0, 0.0, 0.0, 0.0, t0 + 3.1)
     vehicle._add_attitude(0.1, 0.0, 0.0, 0.0, t0 + 5.0)  # rebooted: its clock began again
-    assert [s[0] for s in vehicle._attitudes] == [0.1]
+    assert vehicle.attitudes.times() == [0.1]
 
 
 def test_fly_mavlink_hands_the_attitude_to_the_pipeline(mavlink_peer, clip, tmp_path,

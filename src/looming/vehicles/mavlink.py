@@ -22,7 +22,7 @@ monotonic clock by its ``time_boot_ms`` (the offset from the least delayed sampl
 read in one batch arrive together), and :meth:`MavlinkVehicle.attitude_at` gives the attitude at a
 frame's time less ``mavlink.camera_latency_s``, interpolated, in FLU (``yaw = -yaw``; pitch
 nose up and roll left side up are the same in FRD), or ``None`` without a sample within
-:data:`ATTITUDE_MAX_GAP_S` of it. The pipeline then takes the camera's rotation from it instead
+:data:`looming.vehicles._attitude.MAX_GAP_S` of it. The pipeline then takes the camera's rotation from it instead
 of the image (docs/pipeline.md, "The vehicle's attitude").
 """
 
@@ -32,7 +32,6 @@ import contextlib
 import logging
 import math
 import os
-import threading
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ from typing import Any
 from looming.bounds import param
 from looming.errors import LoomingError, require
 from looming.types import Attitude, Obstacle
+from looming.vehicles._attitude import SAMPLES, AttitudeHistory
 from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
 from looming.vehicles.base import VehicleState
 from looming.vehicles.obstacle_distance import SECTORS, obstacle_distances_cm
@@ -73,11 +73,6 @@ CONNECT_TIMEOUT_S = 10.0
 PX4_PRESTREAM_S = 0.5
 #: with ``mavlink.attitude``, ATTITUDE is asked for at this rate, Hz.
 ATTITUDE_RATE_HZ = 50.0
-#: an attitude is given for a time with a sample at most this far from it (none past the
-#: newest by more: the stream stopped, or the frame's clock is not the link's), s.
-ATTITUDE_MAX_GAP_S = 0.1
-#: attitude samples kept (a few seconds at the rate asked for).
-ATTITUDE_SAMPLES = 256
 
 
 @dataclass
@@ -163,11 +158,10 @@ class MavlinkVehicle(LinkedVehicle):
         self._next_heartbeat = 0.0
         self._pending_obstacles: list[int] | None = None
         self.obstacle_messages = 0
-        # ATTITUDE samples: (the autopilot's time since boot, monotonic time read, yaw, pitch,
-        # roll in FRD radians)
-        self._attitudes: deque[tuple[float, float, float, float, float]] = deque(
-            maxlen=ATTITUDE_SAMPLES)
-        self._attitude_lock = threading.Lock()
+        # ATTITUDE samples in FLU on the autopilot's clock (its time since boot), and when each
+        # kept one was read (monotonic): the clocks' offset
+        self.attitudes = AttitudeHistory()
+        self._attitude_reads: deque[float] = deque(maxlen=SAMPLES)
 
     # -- link ------------------------------------------------------------------------------------
     def connect(self) -> None:
@@ -234,17 +228,12 @@ class MavlinkVehicle(LinkedVehicle):
 
     def _add_attitude(self, boot_s: float, yaw: float, pitch: float, roll: float,
                       now: float) -> None:
-        """Keep one ATTITUDE sample taken at ``boot_s`` on the autopilot's clock and read at
-        ``now`` (monotonic)."""
-        if not all(math.isfinite(v) for v in (yaw, pitch, roll)):
-            return
-        with self._attitude_lock:
-            last = self._attitudes[-1][0] if self._attitudes else -math.inf
-            if boot_s < last - 1.0:
-                self._attitudes.clear()  # the autopilot rebooted: its clock started again
-            elif boot_s <= last:
-                return  # out of order or repeated
-            self._attitudes.append((boot_s, now, yaw, pitch, roll))
+        """Keep one ATTITUDE sample (FRD) taken at ``boot_s`` on the autopilot's clock and read
+        at ``now`` (monotonic)."""
+        if self.attitudes.add(boot_s, -yaw, pitch, roll):  # FRD -> FLU: the yaw turns
+            if len(self.attitudes) == 1:  # the first, or the autopilot's clock began again
+                self._attitude_reads.clear()
+            self._attitude_reads.append(now - boot_s)  # as long as the samples: the same ones
 
     def _ask_attitude(self) -> None:
         """Ask for ATTITUDE at ATTITUDE_RATE_HZ (the answer is not waited for: an autopilot
@@ -379,33 +368,16 @@ class MavlinkVehicle(LinkedVehicle):
     def attitude_at(self, t_s: float) -> Attitude | None:
         """The autopilot's attitude at ``t_s`` (monotonic) less ``mavlink.camera_latency_s``,
         interpolated between the samples around it, in FLU; ``None`` with ``mavlink.attitude``
-        off or no sample within ATTITUDE_MAX_GAP_S."""
+        off or no sample near it (:class:`~looming.vehicles._attitude.AttitudeHistory`)."""
         if not self.cfg.attitude:
             return None
-        with self._attitude_lock:
-            kept = list(self._attitudes)
-        if not kept:
+        offsets = list(self._attitude_reads)
+        if not offsets:
             return None
         # the autopilot's clock on the monotonic one: the least delayed sample kept (read in
         # one batch, samples arrive together; over the few seconds kept, the clocks' drift is
         # nothing)
-        offset = min(read - boot for boot, read, *_ in kept)
-        t = t_s - self.cfg.camera_latency_s - offset  # on the autopilot's clock
-        samples = [(boot, yaw, pitch, roll) for boot, _, yaw, pitch, roll in kept]
-        if t > samples[-1][0] + ATTITUDE_MAX_GAP_S or t < samples[0][0] - ATTITUDE_MAX_GAP_S:
-            return None
-        after = next((i for i, smp in enumerate(samples) if smp[0] >= t), len(samples))
-        if after in (0, len(samples)):
-            _, yaw, pitch, roll = samples[0 if after == 0 else -1]
-        else:
-            a, b = samples[after - 1], samples[after]
-            if b[0] - a[0] > 2.0 * ATTITUDE_MAX_GAP_S:
-                return None  # a hole in the stream around it
-            w = (t - a[0]) / (b[0] - a[0])
-            yaw = a[1] + w * math.remainder(b[1] - a[1], 2.0 * math.pi)
-            pitch, roll = a[2] + w * (b[2] - a[2]), a[3] + w * (b[3] - a[3])
-        return Attitude(yaw_rad=math.remainder(-yaw, 2.0 * math.pi), pitch_rad=pitch,
-                        roll_rad=roll)
+        return self.attitudes.at(t_s - self.cfg.camera_latency_s - min(offsets))
 
     def state(self) -> VehicleState:
         now = time.monotonic()

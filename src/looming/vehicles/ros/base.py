@@ -21,7 +21,8 @@ import numpy as np
 from looming.errors import LoomingError
 from looming.sources.base import Frame, Source
 from looming.sources.mailbox import LatestFrame
-from looming.types import Velocity
+from looming.types import Attitude, Velocity
+from looming.vehicles._attitude import AttitudeHistory, flu_from_quaternion
 from looming.vehicles.base import Vehicle, VehicleState
 
 log = logging.getLogger(__name__)
@@ -82,17 +83,25 @@ class RosLink(abc.ABC):
         image_topic: the camera topic (``""``: none).
         compressed: it carries ``sensor_msgs/CompressedImage``.
         on_image: ``on_image(image, stamp_s)`` for each decoded image; ``None``: no subscription.
+        imu_topic: a ``sensor_msgs/Imu`` topic whose orientation is the vehicle's attitude
+            (``""``: none).
+        on_imu: ``on_imu(stamp_s, (x, y, z, w))`` for each orientation on it.
     """
 
     #: the publisher key that cuts the motors (``emergency`` in ROS 2, ``reset`` in ROS 1).
     EMERGENCY = "emergency"
 
     def __init__(self, topics: dict[str, str], image_topic: str, compressed: bool,
-                 on_image: Callable[[np.ndarray, float], None] | None) -> None:
+                 on_image: Callable[[np.ndarray, float], None] | None, imu_topic: str = "",
+                 on_imu: Callable[[float, tuple[float, float, float, float]], None] | None = None
+                 ) -> None:
         self.topics = topics
         self.image_topic = image_topic
         self.compressed = compressed
         self.on_image = on_image
+        self.imu_topic = imu_topic
+        self.on_imu = on_imu
+        self.imus = 0
         self.images = 0
         self.bad_images = 0
         self.last_image_s: float | None = None
@@ -143,6 +152,15 @@ class RosLink(abc.ABC):
         if self.on_image is not None:
             self.on_image(image, stamp_s)
 
+    def _imu(self, stamp_s: float, q: tuple[float, float, float, float], known: bool,
+             now_s: Callable[[], float]) -> None:
+        """An IMU message arrived: hand its orientation on (``known``: its covariance does not
+        say "no orientation"), stamped as the images are."""
+        self.imus += 1
+        if not known or self.on_imu is None:
+            return
+        self.on_imu(stamp_s if stamp_s != 0.0 else now_s(), q)
+
     def _publish_twist(self, linear: tuple[float, float, float], angular_z: float) -> None:
         msg = self.Twist()
         msg.linear.x, msg.linear.y, msg.linear.z = linear
@@ -182,7 +200,9 @@ class RosLink(abc.ABC):
 class RosVehicle(Vehicle):
     """A drone behind a ROS driver: its cmd topic, take-off / land / emergency topics, and its
     camera topic as the video source. ``state().link_ok`` means "the driver subscribes to the cmd
-    topic" (ROS has no common telemetry); ``flying`` is what was last commanded.
+    topic" (ROS has no common telemetry); ``flying`` is what was last commanded. With an IMU
+    topic configured, its orientations (stamped like the images) are the attitude at each
+    frame's stamp (:meth:`attitude_at`).
 
     Subclasses make :attr:`link` (a :class:`RosLink` feeding :attr:`source`) in their
     constructor.
@@ -205,8 +225,21 @@ class RosVehicle(Vehicle):
                  wait_first: bool = False) -> None:
         self.connect_timeout_s = connect_timeout_s
         self.source = RosImageSource(source_name, wait_first=wait_first)
+        self.attitudes = AttitudeHistory()
         self._open = False
         self._flying = False
+
+    def _on_imu(self, stamp_s: float, q: tuple[float, float, float, float]) -> None:
+        try:
+            yaw, pitch, roll = flu_from_quaternion(*q)
+        except ValueError:
+            return  # an all-zero orientation: none
+        self.attitudes.add(stamp_s, yaw, pitch, roll)
+
+    def attitude_at(self, t_s: float) -> Attitude | None:
+        """The IMU topic's orientation at the frame's stamp ``t_s`` (interpolated, in FLU), or
+        ``None`` without an IMU topic or a sample near it."""
+        return self.attitudes.at(t_s) if self.link.imu_topic else None
 
     def _before_open(self) -> None:  # noqa: B027 - optional hook
         """Called by :meth:`connect` before the link opens (ROS 1: the master URI)."""

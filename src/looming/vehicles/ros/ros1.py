@@ -28,6 +28,8 @@ class Ros1Config:
 
     image_topic: str = param("/ardrone/front/image_raw", "camera topic (ardrone_autonomy's front)")
     compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
+    imu_topic: str = param("", "sensor_msgs/Imu whose orientation is the attitude at each "
+                           "frame's stamp (ardrone_autonomy: /ardrone/imu; '' = none)")
     cmd_topic: str = param("/cmd_vel", "geometry_msgs/Twist out, as ardrone_autonomy fractions")
     takeoff_topic: str = param("/ardrone/takeoff", "std_msgs/Empty take-off topic ('' = none)")
     land_topic: str = param("/ardrone/land", "std_msgs/Empty land topic ('' = none)")
@@ -66,7 +68,8 @@ class Ros1Vehicle(RosVehicle):
         super().__init__(f"ros1:{self.config.image_topic}", connect_timeout_s, wait_first)
         self.master_uri = address
         self.reset_first = reset_first
-        self.link = Ros1Link(self.config, ardrone or ArdroneConfig(), on_image=self.source.put)
+        self.link = Ros1Link(self.config, ardrone or ArdroneConfig(), on_image=self.source.put,
+                             on_imu=self._on_imu)
 
     def _before_open(self) -> None:
         if self.master_uri:

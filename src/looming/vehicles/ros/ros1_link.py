@@ -86,17 +86,20 @@ class Ros1Link(RosLink):
         ardrone: the cmd_vel scale (``Config().ardrone``).
         on_image: ``on_image(image, stamp_s)`` called from rospy's thread for each image of
             ``cfg.image_topic``; ``None``: no image subscription.
+        on_imu: ``on_imu(stamp_s, (x, y, z, w))`` for each orientation on ``cfg.imu_topic``.
     """
 
     EMERGENCY = "reset"
 
     def __init__(self, cfg: Ros1Config | None = None, ardrone: ArdroneConfig | None = None,
-                 on_image: Callable[[np.ndarray, float], None] | None = None) -> None:
+                 on_image: Callable[[np.ndarray, float], None] | None = None,
+                 on_imu: Callable[[float, tuple[float, float, float, float]], None] | None = None
+                 ) -> None:
         cfg = cfg or Ros1Config()
         super().__init__({"cmd": cfg.cmd_topic, "takeoff": cfg.takeoff_topic,
                           "land": cfg.land_topic, "reset": cfg.reset_topic,
                           "obstacles": cfg.obstacles_topic},
-                         cfg.image_topic, cfg.compressed, on_image)
+                         cfg.image_topic, cfg.compressed, on_image, cfg.imu_topic, on_imu)
         self.cfg = cfg
         self.ardrone = ardrone or ArdroneConfig()
         self.node_name = cfg.node_name
@@ -106,13 +109,13 @@ class Ros1Link(RosLink):
     def open(self) -> None:
         rospy = _rospy()
         from geometry_msgs.msg import Twist
-        from sensor_msgs.msg import CompressedImage, Image
+        from sensor_msgs.msg import CompressedImage, Image, Imu
         from std_msgs.msg import Empty, String
 
         self.Twist, self.Empty, self.String = Twist, Empty, String
         import rosgraph.names
 
-        for topic in [*self.topics.values(), self.image_topic]:
+        for topic in [*self.topics.values(), self.image_topic, self.imu_topic]:
             if topic and not rosgraph.names.is_legal_name(topic):
                 raise LoomingError(f"'{topic}' is not a legal ROS 1 topic name")
         ensure_node(self.node_name)
@@ -126,6 +129,9 @@ class Ros1Link(RosLink):
                 msg_type = CompressedImage if self.compressed else Image
                 self._subs.append(rospy.Subscriber(self.image_topic, msg_type, self._image_cb,
                                                    queue_size=1, buff_size=IMAGE_BUFF_SIZE))
+            if self.imu_topic and self.on_imu is not None:
+                self._subs.append(rospy.Subscriber(self.imu_topic, Imu, self._imu_cb,
+                                                   queue_size=20))
         except (ValueError, rospy.exceptions.ROSException) as exc:
             self.close()
             raise LoomingError(f"cannot set up the ROS 1 node: {exc}") from None
@@ -142,6 +148,12 @@ class Ros1Link(RosLink):
 
         self._image(decode, stamp_to_s(msg.header.stamp.secs, msg.header.stamp.nsecs),
                     lambda: float(_rospy().get_time()))
+
+    def _imu_cb(self, msg: Any) -> None:
+        o = msg.orientation
+        self._imu(stamp_to_s(msg.header.stamp.secs, msg.header.stamp.nsecs),
+                  (o.x, o.y, o.z, o.w), msg.orientation_covariance[0] != -1.0,
+                  lambda: float(_rospy().get_time()))
 
     # -- publishing ------------------------------------------------------------------------------
     def twist_of(self, velocity: Velocity) -> tuple[float, float, float, float]:

@@ -21,6 +21,8 @@ class Ros2Config:
 
     image_topic: str = param("/camera/image_raw", "camera topic, sensor-data QoS (best effort)")
     compressed: bool = param(False, "the camera topic carries sensor_msgs/CompressedImage")
+    imu_topic: str = param("", "sensor_msgs/Imu whose orientation is the attitude at each "
+                           "frame's stamp (the camera's rotation; '' = none: from the image)")
     cmd_topic: str = param("cmd_vel", "geometry_msgs/Twist out: body FLU, m/s and rad/s")
     takeoff_topic: str = param("takeoff", "std_msgs/Empty take-off topic ('' = none)")
     land_topic: str = param("land", "std_msgs/Empty land topic ('' = none)")
@@ -60,4 +62,4 @@ class Ros2Vehicle(RosVehicle):
         super().__init__(f"ros2:{self.config.image_topic}", connect_timeout_s, wait_first)
         self.namespace = address if address not in ("", "/") else None
         self.link = Ros2Link(self.config, on_image=self.source.put, namespace=self.namespace,
-                             domain_id=domain_id)
+                             domain_id=domain_id, on_imu=self._on_imu)

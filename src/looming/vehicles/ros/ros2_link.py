@@ -77,16 +77,20 @@ class Ros2Link(RosLink):
             ``cfg.image_topic``; ``None``: no image subscription.
         namespace: ROS namespace of the node (relative topic names resolve under it).
         domain_id: ROS domain, default from ``ROS_DOMAIN_ID``.
+        on_imu: ``on_imu(stamp_s, (x, y, z, w))`` for each orientation on ``cfg.imu_topic``
+            (sensor-data QoS).
     """
 
     def __init__(self, cfg: Ros2Config | None = None,
                  on_image: Callable[[np.ndarray, float], None] | None = None,
-                 namespace: str | None = None, domain_id: int | None = None) -> None:
+                 namespace: str | None = None, domain_id: int | None = None,
+                 on_imu: Callable[[float, tuple[float, float, float, float]], None] | None = None
+                 ) -> None:
         cfg = cfg or Ros2Config()
         super().__init__({"cmd": cfg.cmd_topic, "takeoff": cfg.takeoff_topic,
                           "land": cfg.land_topic, "emergency": cfg.emergency_topic,
                           "obstacles": cfg.obstacles_topic},
-                         cfg.image_topic, cfg.compressed, on_image)
+                         cfg.image_topic, cfg.compressed, on_image, cfg.imu_topic, on_imu)
         self.cfg = cfg
         self.node_name = cfg.node_name
         self.namespace = namespace
@@ -102,7 +106,7 @@ class Ros2Link(RosLink):
         from geometry_msgs.msg import Twist
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
-        from sensor_msgs.msg import CompressedImage, Image
+        from sensor_msgs.msg import CompressedImage, Image, Imu
         from std_msgs.msg import Empty, String
 
         self.Twist, self.Empty, self.String = Twist, Empty, String
@@ -123,6 +127,8 @@ class Ros2Link(RosLink):
             if self.image_topic and self.on_image is not None:
                 msg_type = CompressedImage if self.compressed else Image
                 self.node.create_subscription(msg_type, self.image_topic, self._image_cb, image_qos())
+            if self.imu_topic and self.on_imu is not None:
+                self.node.create_subscription(Imu, self.imu_topic, self._imu_cb, image_qos())
         except Exception as exc:  # rclpy's invalid-name errors name the bad topic
             self.node.destroy_node()
             self._context.try_shutdown()
@@ -147,6 +153,12 @@ class Ros2Link(RosLink):
         self._image(lambda: image_from_msg(msg, self.compressed),
                     stamp_to_s(msg.header.stamp.sec, msg.header.stamp.nanosec),
                     lambda: self.node.get_clock().now().nanoseconds / 1e9)
+
+    def _imu_cb(self, msg: Any) -> None:
+        o = msg.orientation
+        self._imu(stamp_to_s(msg.header.stamp.sec, msg.header.stamp.nanosec),
+                  (o.x, o.y, o.z, o.w), msg.orientation_covariance[0] != -1.0,
+                  lambda: self.node.get_clock().now().nanoseconds / 1e9)
 
     # -- publishing ------------------------------------------------------------------------------
     def twist_of(self, velocity: Velocity) -> tuple[float, float, float, float]:
