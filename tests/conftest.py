@@ -42,3 +42,19 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+@pytest.fixture
+def attitudes_given(monkeypatch: pytest.MonkeyPatch) -> list[object]:
+    """The ``attitude`` each :meth:`Pipeline.process` call of the test got, in order."""
+    from looming.perception.pipeline import Pipeline
+
+    given: list[object] = []
+    process = Pipeline.process
+
+    def spy(self, image, t_s, frame=None, attitude=None):  # type: ignore[no-untyped-def]
+        given.append(attitude)
+        return process(self, image, t_s, frame, attitude)
+
+    monkeypatch.setattr(Pipeline, "process", spy)
+    return given

@@ -85,7 +85,7 @@ def _process(pipeline: Pipeline, frame: Frame, stats: RunStats, name: str = "sou
         stats.skipped += 1
         stats.skip_reason = f"frames of {problem}"
         return None
-    result = pipeline.process(frame.image, frame.t_s, frame.index)
+    result = pipeline.process(frame.image, frame.t_s, frame.index, frame.attitude)
     stats.add(result)
     return result
 

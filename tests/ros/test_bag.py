@@ -232,3 +232,50 @@ def test_looming_run_reads_every_bag_kind(tmp_path, storage, capsys):
     recs = _records(out)
     assert [r["frame"] for r in recs] == list(range(8))
     assert [r["t_s"] for r in recs] == pytest.approx([i / 15.0 for i in range(8)], abs=1e-6)
+
+
+def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
+
+
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap"])
+def test_a_bags_imu_gives_each_frame_its_attitude(tmp_path, storage):
+    """The IMU at 100 Hz turning left at 0.5 rad/s (ENU, REP 103), stamped like the frames:
+    each frame carries the orientation at its stamp; more than 0.1 s past the IMU's last
+    message, none."""
+    frames = synthetic_frames(8)  # 15 fps: 0 .. 0.467 s
+    imu = [(k / 100.0, _yaw_quaternion(0.5 * k / 100.0)) for k in range(0, 31)]  # to 0.3 s
+    path = bag_path(tmp_path, storage)
+    write_bag(path, frames, storage=storage, t0_s=T0_S, imu=imu, imu_topic="/mavros/imu/data")
+    got = list(open_source(str(path), imu_topic="/mavros/imu/data").frames())
+    assert [f.attitude is not None for f in got] == [True] * 6 + [False] * 2  # 0.4 s: none
+    for f in got[:5]:
+        assert f.attitude.yaw_rad == pytest.approx(0.5 * f.t_s, abs=1e-6)
+        assert (f.attitude.pitch_rad, f.attitude.roll_rad) == pytest.approx((0.0, 0.0))
+    assert got[5].attitude.yaw_rad == pytest.approx(0.15)  # 0.33 s: the last message's, 0.3 s
+    assert all(f.attitude is None for f in BagSource(path).frames())  # not asked for
+
+
+def test_an_imu_topic_that_is_not_one_is_one_sentence(tmp_path, capsys):
+    path = bag_path(tmp_path, "ros1")
+    write_bag(path, synthetic_frames(2), t0_s=T0_S, imu=[(0.0, (0.0, 0.0, 0.0, 1.0))])
+    with pytest.raises(SourceError, match=r"IMU topic /nope of .* is not in it \(IMU topics: "
+                                          r"/imu\)"):
+        BagSource(path, imu_topic="/nope")
+    with pytest.raises(SourceError, match="carries sensor_msgs/msg/Image, not sensor_msgs/Imu"):
+        BagSource(path, imu_topic="/camera/image_raw")
+    assert main(["run", "synthetic", "--imu-topic", "/imu", "--out", str(tmp_path / "x")]) == 2
+    assert "--imu-topic names a topic of a ROS bag; synthetic is not one" in capsys.readouterr().err
+
+
+def test_looming_run_takes_the_rotation_from_a_bags_imu(tmp_path, bottle_frames,
+                                                       attitudes_given):
+    """``looming run BAG --imu-topic``: the pipeline gets each frame's attitude."""
+    bag = tmp_path / "flight.bag"
+    frames = bottle_frames[:20]
+    imu = [(k / 100.0, _yaw_quaternion(0.1)) for k in range(0, 200)]
+    write_bag(bag, frames, storage="ros1", t0_s=T0_S, imu=imu)
+    assert main(["run", str(bag), "--imu-topic", "/imu", "--out", str(tmp_path / "out"),
+                 "--no-video", "--no-progress"]) == 0
+    assert len(attitudes_given) == 20
+    assert all(a is not None and a.yaw_rad == pytest.approx(0.1) for a in attitudes_given)

@@ -162,29 +162,20 @@ def test_attitude_on_the_autopilots_clock_interpolated_and_delayed():
 
 
 def test_fly_mavlink_hands_the_attitude_to_the_pipeline(mavlink_peer, clip, tmp_path,
-                                                        monkeypatch):
+                                                        attitudes_given):
     """With ``mavlink.attitude`` the frames of the live source find the autopilot's attitude
     at their time (the link's clock and the frames' are the same) and the pipeline gets it."""
     from looming._cli.main import main
-    from looming.perception.pipeline import Pipeline
 
     peer = mavlink_peer("px4")
     peer.attitude = (0.0, 0.05, 0.2)
-    given: list[object] = []
-    process = Pipeline.process
-
-    def spy(self, image, t_s, frame=None, attitude=None):  # type: ignore[no-untyped-def]
-        given.append(attitude)
-        return process(self, image, t_s, frame, attitude)
-
-    monkeypatch.setattr(Pipeline, "process", spy)
     code = main(["fly", "--vehicle", "mavlink", "--connect", peer.address,
                  "--source", str(clip), "--out", str(tmp_path / "flight"), "--no-progress",
                  "--duration", "1.5", "--set", "mavlink.ack_timeout_s=1.0",
                  "--set", "mavlink.attitude=true", "--set", "mavlink.camera_latency_s=0.05"])
     assert code == 0
-    with_attitude = [a for a in given if a is not None]
-    assert len(with_attitude) >= 0.8 * len(given) > 5
+    with_attitude = [a for a in attitudes_given if a is not None]
+    assert len(with_attitude) >= 0.8 * len(attitudes_given) > 5
     assert {(round(a.yaw_rad, 6), round(a.pitch_rad, 6)) for a in with_attitude} == {(-0.2, 0.05)}
 
 

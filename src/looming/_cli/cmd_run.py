@@ -21,6 +21,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    metavar="N", help="stop after N frames")
     p.add_argument("--no-video", action="store_true", help="do not write annotated.mp4")
     p.add_argument("--topic", default=None, help="image topic, for bags")
+    p.add_argument("--imu-topic", default=None, metavar="TOPIC",
+                   help="a bag's sensor_msgs/Imu topic: its orientation at each frame's stamp is "
+                   "the camera's attitude (the rotation is then taken from it, not the image)")
     p.add_argument("--fps", type=number(0.1, 1000.0, unit="fps"), default=None, metavar="F",
                    help="frame rate of an image folder (default 30): image N is at "
                    "(N - first N) / F s, as in `looming eval collision --fps`")
@@ -38,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg, mode = config_from_args(args)
     pipeline = Pipeline(cfg, mode)
-    source = open_source(args.source, topic=args.topic, fps=args.fps)
+    source = open_source(args.source, topic=args.topic, fps=args.fps, imu_topic=args.imu_topic)
     total = source.length
     if args.max_frames is not None and total is not None:
         total = min(total, args.max_frames)

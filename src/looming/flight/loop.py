@@ -410,7 +410,7 @@ class FlightLoop:
         """The vehicle's attitude when ``frame`` was taken, if it reports one (its failure is
         no attitude: the pipeline then takes the rotation from the image)."""
         if self.vehicle is None:
-            return None
+            return frame.attitude  # a bag's IMU, if it has one
         # when it was taken on the loop's clock: a live source stamps its frames on arrival
         # (the simulator's with its own time); a clip's times are its own, and it was released
         # on the loop's clock when it arrived
@@ -426,7 +426,7 @@ class FlightLoop:
         if self._attitude_failing:
             log.info("the vehicle's attitude is back at frame %d", frame.index)
         self._attitude_failing = False
-        return attitude
+        return attitude if attitude is not None else frame.attitude
 
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""

@@ -9,6 +9,11 @@ Time: ``Frame.t_s`` is seconds since the first image of the topic, from the mess
 stamps (exact integer nanoseconds are subtracted before the conversion to float); a message with
 a zero stamp falls back to the bag's record time. :attr:`BagSource.t0_s` holds the absolute stamp
 of the first image.
+
+Attitude: with ``imu_topic`` (a ``sensor_msgs/Imu`` topic of the same bag) each frame carries
+the IMU's orientation at its stamp (``Frame.attitude``: interpolated between the messages
+around it, in FLU, REP 103; none without a message within
+:data:`~looming.sources.attitude.MAX_GAP_S`, or for messages that say they have no orientation).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from looming.errors import SourceError, cause, require
+from looming.sources.attitude import AttitudeHistory, flu_from_quaternion
 from looming.sources.base import Frame, Source
 from looming.sources.ros_image import decode_compressed, decode_image
 
@@ -30,6 +36,7 @@ IMAGE_TYPES = {
     "sensor_msgs/msg/CompressedImage": "compressed",
     "sensor_msgs/CompressedImage": "compressed",
 }
+IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 
 
 #: how each kind of bag file starts
@@ -87,12 +94,16 @@ class BagSource(Source):
         path: a ``.bag`` file, a ROS 2 bag folder, or a ``.mcap`` / ``.db3`` file.
         topic: the image topic; ``None`` picks the only image topic (an error lists them when
             there are several).
+        imu_topic: a ``sensor_msgs/Imu`` topic whose orientation each frame carries as its
+            attitude; ``None``: none.
 
     Raises:
-        SourceError: missing or unreadable file, unknown topic, a topic that holds no images.
+        SourceError: missing or unreadable file, unknown topic, a topic that holds no images,
+            an IMU topic that is not one.
     """
 
-    def __init__(self, path: str | Path, topic: str | None = None) -> None:
+    def __init__(self, path: str | Path, topic: str | None = None,
+                 imu_topic: str | None = None) -> None:
         self.path = Path(path)
         if not self.path.exists():
             raise SourceError(f"bag not found: {self.path}")
@@ -122,7 +133,14 @@ class BagSource(Source):
                     f"topic {topic} in {self.path} carries {topics[topic]}, not images "
                     f"(image topics: {', '.join(images) or 'none'})"
                 )
+            if imu_topic is not None and topics.get(imu_topic) not in IMU_TYPES:
+                imus = sorted(t for t, m in topics.items() if m in IMU_TYPES)
+                what = (f"carries {topics[imu_topic]}, not sensor_msgs/Imu" if imu_topic in topics
+                        else "is not in it")
+                raise SourceError(f"IMU topic {imu_topic} of {self.path} {what} (IMU topics: "
+                                  f"{', '.join(imus) or 'none'})")
             self.topic = topic
+            self.imu_topic = imu_topic
             self.msgtype = topics[topic]
             conns = [c for c in reader.connections if c.topic == topic]
             self.length = sum(c.msgcount for c in conns) or None
@@ -134,9 +152,37 @@ class BagSource(Source):
             self.fps = (len(stamps) - 1) / ((stamps[-1] - stamps[0]) * 1e-9)
         self.t0_s: float | None = None
 
+    def _attitudes(self, reader: Any) -> AttitudeHistory | None:
+        """The IMU topic's orientations on the bag's clock (absolute stamps, s)."""
+        if self.imu_topic is None:
+            return None
+        history = AttitudeHistory(samples=None)
+        conns = [c for c in reader.connections if c.topic == self.imu_topic]
+        dropped = 0
+        for conn, record_ns, raw in _messages(reader, conns, self.path):
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+                if msg.orientation_covariance[0] == -1.0:
+                    continue  # "no orientation"
+                stamp_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+                o = msg.orientation
+                yaw, pitch, roll = flu_from_quaternion(o.x, o.y, o.z, o.w)
+            except Exception:  # a corrupt message or an all-zero orientation: no sample
+                dropped += 1
+                continue
+            history.add((stamp_ns or int(record_ns)) * 1e-9, yaw, pitch, roll)
+        if dropped:
+            log.warning("%d messages of %s in %s have no usable orientation", dropped,
+                        self.imu_topic, self.path.name)
+        if not len(history):
+            log.warning("%s in %s has no orientation: the frames carry no attitude",
+                        self.imu_topic, self.path.name)
+        return history
+
     def frames(self) -> Iterator[Frame]:
         reader = _open_reader(self.path)
         try:
+            attitudes = self._attitudes(reader)
             conns = [c for c in reader.connections if c.topic == self.topic]
             kind = IMAGE_TYPES[self.msgtype]
             t0_ns: int | None = None
@@ -161,7 +207,8 @@ class BagSource(Source):
                 if t0_ns is None:
                     t0_ns = stamp_ns
                     self.t0_s = t0_ns * 1e-9
-                yield Frame(image, (stamp_ns - t0_ns) / 1e9, index)
+                attitude = attitudes.at(stamp_ns * 1e-9) if attitudes is not None else None
+                yield Frame(image, (stamp_ns - t0_ns) / 1e9, index, attitude)
         finally:
             reader.close()
 
@@ -188,7 +235,9 @@ STORAGES = ("ros1", "sqlite3", "mcap")
 
 def write_bag(path: str | Path, frames: Iterator[Frame] | list[Frame], topic: str = "/camera/image_raw",
               storage: str = "ros1", compressed: bool = False, t0_s: float = 0.0,
-              frame_id: str = "camera") -> int:
+              frame_id: str = "camera",
+              imu: list[tuple[float, tuple[float, float, float, float]]] | None = None,
+              imu_topic: str = "/imu") -> int:
     """Write frames as an image topic of a new bag; returns the number of messages written.
 
     Args:
@@ -200,6 +249,9 @@ def write_bag(path: str | Path, frames: Iterator[Frame] | list[Frame], topic: st
             ``sensor_msgs/Image`` (``bgr8`` / ``mono8``).
         t0_s: stamp of a frame at ``t_s = 0``; header stamp and record time are ``t0_s + t_s``.
         frame_id: the header's frame id.
+        imu: ``(t_s, (x, y, z, w))`` orientations (REP 103) written as ``sensor_msgs/Imu`` on
+            ``imu_topic``, stamped ``t0_s + t_s`` like the frames (their covariances zero).
+        imu_topic: the IMU's topic.
 
     Raises:
         SourceError: an unknown storage, or a path that exists already.
@@ -232,6 +284,26 @@ def write_bag(path: str | Path, frames: Iterator[Frame] | list[Frame], topic: st
     count = 0
     with writer:
         conn = writer.add_connection(topic, msgtype, typestore=store)
+        if imu:
+            imu_type = "sensor_msgs/msg/Imu"
+            imu_conn = writer.add_connection(imu_topic, imu_type, typestore=store)
+            imu_cls, quat_cls = store.types[imu_type], store.types["geometry_msgs/msg/Quaternion"]
+            vec_cls = store.types["geometry_msgs/msg/Vector3"]
+            for seq, (t_s, (x, y, z, w)) in enumerate(imu):
+                stamp_ns = t0_ns + int(round(t_s * 1e9))
+                stamp = time_cls(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+                header = (header_cls(seq=seq, stamp=stamp, frame_id="imu") if ros1
+                          else header_cls(stamp=stamp, frame_id="imu"))
+                zeros = np.zeros(9, np.float64)
+                msg = imu_cls(header=header, orientation=quat_cls(x=x, y=y, z=z, w=w),
+                              orientation_covariance=zeros,
+                              angular_velocity=vec_cls(x=0.0, y=0.0, z=0.0),
+                              angular_velocity_covariance=zeros,
+                              linear_acceleration=vec_cls(x=0.0, y=0.0, z=0.0),
+                              linear_acceleration_covariance=zeros)
+                raw = (store.serialize_ros1(msg, imu_type) if ros1
+                       else store.serialize_cdr(msg, imu_type))
+                writer.write(imu_conn, stamp_ns, raw)
         for seq, frame in enumerate(frames):
             if frame.image is None:
                 continue

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from looming.types import Attitude
+
 #: frame sides looming takes, px: smaller frames hold nothing to track (and no video can be
 #: written of them); larger ones cost gigabytes (8000 x 6000 took 2.9 GB).
 MIN_SIDE_PX, MAX_SIDE_PX = 16, 4096
@@ -39,11 +41,14 @@ class Frame:
         t_s: capture time in seconds (from the start of the stream for files, wall-clock or
             message stamps for live sources).
         index: position in the source, 0-based (gaps are not renumbered).
+        attitude: the vehicle's attitude when it was taken, when the source records one (a
+            bag's IMU topic); ``None`` otherwise.
     """
 
     image: np.ndarray | None
     t_s: float
     index: int
+    attitude: Attitude | None = None
 
 
 class Source(abc.ABC):

@@ -249,7 +249,7 @@ def open_source(spec: str, **kwargs: object) -> Source:
     """Open a source from a command-line string: a video file, an image folder, ``cam:N``, a
     stream URL (``rtsp://``, ``udp://``, ``http://``, ...), a ROS
     bag / MCAP file or a Foxglove MCAP recording such as ``looming run --record`` writes
-    (``topic=`` keyword), or ``synthetic`` (a textured object coming at the camera, made in
+    (``topic=`` keyword; a bag's ``imu_topic=`` gives its frames their attitude), or ``synthetic`` (a textured object coming at the camera, made in
     code). ``fps=`` sets an image folder's frame rate (default 30); it is refused for the others,
     which carry their own times."""
     try:
@@ -264,6 +264,11 @@ def _open(spec: str, **kwargs: object) -> Source:
                           "or a bag")
     path = Path(spec)
     fps = kwargs.get("fps")
+    imu_topic = kwargs.get("imu_topic")
+    is_bag = path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir()
+                                                                  and _is_ros2_bag_dir(path))
+    if imu_topic is not None and not is_bag:
+        raise SourceError(f"--imu-topic names a topic of a ROS bag; {spec} is not one")
     if fps is not None and not (path.is_dir() and not _is_ros2_bag_dir(path)):
         raise SourceError(f"--fps sets the frame rate of an image folder; {spec} is not one "
                           "(a video, camera or bag carries its own times)")
@@ -284,11 +289,15 @@ def _open(spec: str, **kwargs: object) -> Source:
 
         profile = mcap_profile(path)  # None: no mcap reader; the bag source says what it reads
         if profile is not None and profile not in ROS_PROFILES:
+            if imu_topic is not None:
+                raise SourceError(f"--imu-topic reads a ROS bag's sensor_msgs/Imu; {spec} is a "
+                                  f"{profile} MCAP recording")
             return McapImageSource(path, topic=kwargs.get("topic"))  # type: ignore[arg-type]
-    if path.suffix.lower() in (".bag", ".mcap", ".db3") or (path.is_dir() and _is_ros2_bag_dir(path)):
+    if is_bag:
         from looming.sources.bag import BagSource  # optional: rosbags
 
-        return BagSource(path, topic=kwargs.get("topic"))  # type: ignore[arg-type]
+        return BagSource(path, topic=kwargs.get("topic"),  # type: ignore[arg-type]
+                         imu_topic=imu_topic)  # type: ignore[arg-type]
     if not path.exists():
         raise SourceError(f"source not found: {spec} (give a video file, an image folder or cam:N)")
     return VideoFileSource(path)

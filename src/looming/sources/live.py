@@ -8,6 +8,7 @@ a backlog: the frame it gets is never older than one capture period plus its own
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
@@ -98,7 +99,7 @@ class LiveSource(Source):
                 if self._stop.is_set():
                     break
                 if self.stamp_arrival:
-                    frame = Frame(frame.image, time.monotonic(), frame.index)
+                    frame = dataclasses.replace(frame, t_s=time.monotonic())
                 self.latest.put(frame)
                 self.released += 1
         except Exception as exc:  # the consumer sees the end of the stream; the error is kept

@@ -22,8 +22,8 @@ monotonic clock by its ``time_boot_ms`` (the offset from the least delayed sampl
 read in one batch arrive together), and :meth:`MavlinkVehicle.attitude_at` gives the attitude at a
 frame's time less ``mavlink.camera_latency_s``, interpolated, in FLU (``yaw = -yaw``; pitch
 nose up and roll left side up are the same in FRD), or ``None`` without a sample within
-:data:`looming.vehicles._attitude.MAX_GAP_S` of it. The pipeline then takes the camera's rotation from it instead
-of the image (docs/pipeline.md, "The vehicle's attitude").
+:data:`looming.sources.attitude.MAX_GAP_S` of it. The pipeline then takes the camera's rotation
+from it instead of the image (docs/pipeline.md, "The vehicle's attitude").
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ from typing import Any
 
 from looming.bounds import param
 from looming.errors import LoomingError, require
+from looming.sources.attitude import SAMPLES, AttitudeHistory
 from looming.types import Attitude, Obstacle
-from looming.vehicles._attitude import SAMPLES, AttitudeHistory
 from looming.vehicles._link import LinkedVehicle, VehicleError, next_due
 from looming.vehicles.base import VehicleState
 from looming.vehicles.obstacle_distance import SECTORS, obstacle_distances_cm
@@ -233,7 +233,7 @@ class MavlinkVehicle(LinkedVehicle):
         if self.attitudes.add(boot_s, -yaw, pitch, roll):  # FRD -> FLU: the yaw turns
             if len(self.attitudes) == 1:  # the first, or the autopilot's clock began again
                 self._attitude_reads.clear()
-            self._attitude_reads.append(now - boot_s)  # as long as the samples: the same ones
+            self._attitude_reads.append(now - boot_s)  # the newest samples' delays
 
     def _ask_attitude(self) -> None:
         """Ask for ATTITUDE at ATTITUDE_RATE_HZ (the answer is not waited for: an autopilot
@@ -368,7 +368,7 @@ class MavlinkVehicle(LinkedVehicle):
     def attitude_at(self, t_s: float) -> Attitude | None:
         """The autopilot's attitude at ``t_s`` (monotonic) less ``mavlink.camera_latency_s``,
         interpolated between the samples around it, in FLU; ``None`` with ``mavlink.attitude``
-        off or no sample near it (:class:`~looming.vehicles._attitude.AttitudeHistory`)."""
+        off or no sample near it (:class:`~looming.sources.attitude.AttitudeHistory`)."""
         if not self.cfg.attitude:
             return None
         offsets = list(self._attitude_reads)

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from looming.errors import LoomingError
+from looming.sources.attitude import AttitudeHistory, flu_from_quaternion
 from looming.sources.base import Frame, Source
 from looming.sources.mailbox import LatestFrame
 from looming.types import Attitude, Velocity
-from looming.vehicles._attitude import AttitudeHistory, flu_from_quaternion
 from looming.vehicles.base import Vehicle, VehicleState
 
 log = logging.getLogger(__name__)

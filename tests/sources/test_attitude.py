@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from looming.vehicles._attitude import AttitudeHistory, flu_from_quaternion
+from looming.sources.attitude import AttitudeHistory, flu_from_quaternion
 
 
 def quaternion(yaw: float, nose_down: float, roll: float) -> tuple[float, float, float, float]:

@@ -1,5 +1,5 @@
-"""The attitudes a vehicle reports, kept for the frames' times: :class:`AttitudeHistory`, and
-:func:`flu_from_quaternion` for a ROS orientation (REP 103).
+"""The attitudes a vehicle reports (its telemetry, or a bag's IMU topic), kept for the frames'
+times: :class:`AttitudeHistory`, and :func:`flu_from_quaternion` for a ROS orientation (REP 103).
 
 A frame is taken between two telemetry samples; the attitude at its time is interpolated
 between them (the yaw the short way round), and a frame with no sample within
@@ -9,9 +9,9 @@ camera's rotation from the image.
 
 from __future__ import annotations
 
+import bisect
 import math
 import threading
-from collections import deque
 
 from looming.types import Attitude
 
@@ -23,19 +23,26 @@ SAMPLES = 256
 
 class AttitudeHistory:
     """Attitude samples (FLU radians) on one clock, added from a telemetry thread and read
-    from the flight loop's."""
+    from the flight loop's.
 
-    def __init__(self, max_gap_s: float = MAX_GAP_S, samples: int = SAMPLES) -> None:
+    Args:
+        max_gap_s: an attitude is given only with a sample at most this far from the time.
+        samples: keep this many (the newest); ``None``: all (a bag's topic, read whole).
+    """
+
+    def __init__(self, max_gap_s: float = MAX_GAP_S, samples: int | None = SAMPLES) -> None:
         self.max_gap_s = max_gap_s
-        self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=samples)
+        self.samples = samples
+        self._t: list[float] = []
+        self._v: list[tuple[float, float, float]] = []
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
-        return len(self._samples)
+        return len(self._t)
 
     def times(self) -> list[float]:
         with self._lock:
-            return [s[0] for s in self._samples]
+            return list(self._t)
 
     def add(self, t_s: float, yaw_rad: float, pitch_rad: float, roll_rad: float) -> bool:
         """Keep the attitude at ``t_s``; ``False`` (not kept) for a non-finite value, a sample
@@ -44,32 +51,36 @@ class AttitudeHistory:
         if not all(math.isfinite(v) for v in (t_s, yaw_rad, pitch_rad, roll_rad)):
             return False
         with self._lock:
-            last = self._samples[-1][0] if self._samples else -math.inf
+            last = self._t[-1] if self._t else -math.inf
             if t_s < last - 1.0:
-                self._samples.clear()
+                self._t, self._v = [], []
             elif t_s <= last:
                 return False
-            self._samples.append((t_s, yaw_rad, pitch_rad, roll_rad))
+            self._t.append(t_s)
+            self._v.append((yaw_rad, pitch_rad, roll_rad))
+            if self.samples is not None and len(self._t) > 2 * self.samples:
+                del self._t[:-self.samples], self._v[:-self.samples]  # amortised
         return True
 
     def at(self, t_s: float) -> Attitude | None:
         """The attitude at ``t_s``, interpolated between the samples around it; ``None`` with
         no sample within ``max_gap_s`` of it or with a hole of more than twice that around it."""
-        with self._lock:
-            samples = list(self._samples)
         gap = self.max_gap_s
-        if not samples or t_s > samples[-1][0] + gap or t_s < samples[0][0] - gap:
-            return None
-        after = next((i for i, s in enumerate(samples) if s[0] >= t_s), len(samples))
-        if after in (0, len(samples)):
-            _, yaw, pitch, roll = samples[0 if after == 0 else -1]
-        else:
-            a, b = samples[after - 1], samples[after]
-            if b[0] - a[0] > 2.0 * gap:
-                return None  # a hole in the stream around it
-            w = (t_s - a[0]) / (b[0] - a[0])
-            yaw = a[1] + w * math.remainder(b[1] - a[1], 2.0 * math.pi)
-            pitch, roll = a[2] + w * (b[2] - a[2]), a[3] + w * (b[3] - a[3])
+        with self._lock:
+            times, n = self._t, len(self._t)
+            if n == 0 or t_s > times[-1] + gap or t_s < times[0] - gap:
+                return None
+            after = bisect.bisect_left(times, t_s)
+            if after in (0, n):
+                yaw, pitch, roll = self._v[0 if after == 0 else -1]
+            else:
+                ta, tb = times[after - 1], times[after]
+                if tb - ta > 2.0 * gap:
+                    return None  # a hole in the stream around it
+                a, b = self._v[after - 1], self._v[after]
+                w = (t_s - ta) / (tb - ta)
+                yaw = a[0] + w * math.remainder(b[0] - a[0], 2.0 * math.pi)
+                pitch, roll = a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])
         return Attitude(yaw_rad=math.remainder(yaw, 2.0 * math.pi), pitch_rad=pitch,
                         roll_rad=roll)
 
