@@ -4,6 +4,7 @@ SimClock. Deterministic, so exact times can be asserted."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 
 import numpy as np
@@ -16,6 +17,7 @@ from looming.perception.pipeline import Pipeline
 from looming.sim.dynamics import Dynamics, SimVehicle
 from looming.sim.scenario import DroneSpec
 from looming.sources.base import Frame, Source
+from looming.types import Attitude
 
 FPS = 15.0
 PHYSICS_HZ = 60.0
@@ -216,6 +218,34 @@ def test_each_frame_reaches_the_pipeline_with_the_vehicles_attitude_then() -> No
     assert len(seen) > 20
     assert all(got is not None and got == kept for got, kept in seen)
     assert len({got.pitch_rad for got, _ in seen}) > 5  # type: ignore[union-attr]  # it tilts to fly
+
+
+def test_a_source_that_records_attitudes_is_their_one_source() -> None:
+    """Frames that carry an attitude (a bag's IMU) get theirs, not the vehicle's: after the
+    first, a frame without one gets none rather than the vehicle's, of another clock and yaw."""
+    loop, vehicle, _ = make(max_s=1.0)
+    camera = loop.source
+    poll = camera.poll
+
+    def with_attitude(t_s: float) -> Frame | None:
+        f = poll(t_s)
+        if f is None or f.index % 3 == 2:
+            return f
+        return dataclasses.replace(f, attitude=Attitude(0.5, 0.0, 0.0))
+
+    camera.poll = with_attitude  # type: ignore[method-assign]
+    seen: list[object] = []
+    process = loop.pipeline.process
+
+    def spy(image, t_s, frame, attitude=None):  # type: ignore[no-untyped-def]
+        seen.append(attitude)
+        return process(image, t_s, frame, attitude)
+
+    loop.pipeline.process = spy  # type: ignore[method-assign]
+    loop.run()
+    assert vehicle.attitude_at(0.5) is not None  # the vehicle had one to give
+    assert len(seen) > 10
+    assert seen == [None if k % 3 == 2 else Attitude(0.5, 0.0, 0.0) for k in range(len(seen))]
 
 
 def test_no_attitude_without_telemetry_and_a_failing_estimate_is_none(caplog) -> None:  # type: ignore[no-untyped-def]

@@ -236,6 +236,7 @@ class FlightLoop:
         self._last_stamp: float | None = None
         self._failing = False                   # the last processed frame raised
         self._attitude_failing = False          # the vehicle's last attitude estimate raised
+        self._source_attitudes = False          # the source's frames carry attitudes
         self._arrivals: dict[int, float] = {}   # frame index -> clock time of arrival
         self._sent_file: JsonlWriter | None = None
         self.sent_counts: Counter[str] = Counter()
@@ -409,8 +410,13 @@ class FlightLoop:
     def _attitude(self, frame: Frame, arrived: float) -> Attitude | None:
         """The vehicle's attitude when ``frame`` was taken, if it reports one (its failure is
         no attitude: the pipeline then takes the rotation from the image)."""
-        if self.vehicle is None:
-            return frame.attitude  # a bag's IMU, if it has one
+        if frame.attitude is not None:
+            self._source_attitudes = True
+        if self.vehicle is None or self._source_attitudes:
+            # a source that records attitudes (a bag's IMU) is the one source of them: two
+            # sources hold two clocks and two yaw references, and a baseline frame from one
+            # turned against a frame from the other is a rotation that never was
+            return frame.attitude
         # when it was taken on the loop's clock: a live source stamps its frames on arrival
         # (the simulator's with its own time); a clip's times are its own, and it was released
         # on the loop's clock when it arrived
@@ -426,7 +432,7 @@ class FlightLoop:
         if self._attitude_failing:
             log.info("the vehicle's attitude is back at frame %d", frame.index)
         self._attitude_failing = False
-        return attitude if attitude is not None else frame.attitude
+        return attitude
 
     def process(self, frame: Frame, arrived: float, stats: RunStats | None = None) -> None:
         """Run one frame through the loop (``arrived``: its arrival time on the loop's clock)."""
